@@ -1,0 +1,5 @@
+import sys
+
+from dcc.driver import main
+
+sys.exit(main())

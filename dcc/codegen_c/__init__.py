@@ -1,0 +1,1 @@
+"""dcc.codegen_c"""

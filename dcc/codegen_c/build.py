@@ -1,0 +1,110 @@
+"""Building executables from generated C with the platform C compiler (phase `build`).
+
+The runtime (runtime/src/*.c) is compiled once per flag set and cached as
+object files; a program's executable is cached under the hash of its C text,
+the flags and the runtime, so recompiling an unchanged program only copies
+the cached binary.  Cache location: $DCC_CACHE_DIR, else ~/.cache/dcc.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from dcc.diagnostics import InternalError
+
+ROOT = Path(__file__).resolve().parents[2]
+RUNTIME = ROOT / "runtime"
+BASE_FLAGS = ["-O3", "-std=c11", "-Wall", "-Wextra", "-pthread", "-ffp-contract=off",
+              "-fno-math-errno"]
+LIBS = ["-lz", "-lm", "-pthread"]
+
+
+def cc() -> str:
+    return os.environ.get("CC", "cc")
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("DCC_CACHE_DIR") or Path.home() / ".cache" / "dcc")
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def flags(double: bool, long_int: bool = False, extra: tuple[str, ...] = ()) -> list[str]:
+    f = BASE_FLAGS + ["-I", str(RUNTIME / "include")]
+    if double:
+        f.append("-DDCC_DOUBLE")
+    if long_int:
+        f.append("-DDCC_LONG_INT")
+    return f + list(extra)
+
+
+def _hash(*parts: bytes | str) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p.encode() if isinstance(p, str) else p)
+        h.update(b"\0")
+    return h.hexdigest()[:24]
+
+
+def runtime_sources() -> list[Path]:
+    return sorted((RUNTIME / "src").glob("*.c"))
+
+
+def runtime_hash(fl: list[str]) -> str:
+    files = runtime_sources() + sorted((RUNTIME / "include").rglob("*.h")) + sorted((RUNTIME / "src").glob("*.h"))
+    return _hash(cc(), " ".join(fl), *[f.name.encode() + f.read_bytes() for f in files])
+
+
+def _run(cmd: list[str], what: str) -> None:
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0 or (r.stderr.strip() and "warning" in r.stderr):
+        raise InternalError(f"C compiler failed on {what}:\n{r.stderr.strip()}")
+
+
+def runtime_objects(fl: list[str]) -> list[Path]:
+    d = cache_dir() / f"rt-{runtime_hash(fl)}"
+    srcs = runtime_sources()
+    objs = [d / (s.stem + ".o") for s in srcs]
+    if all(o.exists() for o in objs):
+        return objs
+    tmp = Path(tempfile.mkdtemp(dir=cache_dir(), prefix="rt-tmp-"))
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        list(pool.map(lambda s: _run([cc(), *fl, "-c", str(s), "-o", str(tmp / (s.stem + ".o"))],
+                                     f"runtime/{s.name}"), srcs))
+    try:
+        tmp.rename(d)
+    except OSError:  # another process won the race
+        shutil.rmtree(tmp, ignore_errors=True)
+    return objs
+
+
+def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = True) -> bool:
+    """Compile and link; returns True when the executable came from the cache."""
+    fl = flags(double)
+    key = _hash(c_text, " ".join(fl), runtime_hash(fl))
+    cached = cache_dir() / f"exe-{key}"
+    if use_cache and cached.exists():
+        _install(cached, out)
+        return True
+    objs = runtime_objects(fl)
+    with tempfile.TemporaryDirectory(dir=cache_dir()) as td:
+        src = Path(td) / "prog.c"
+        src.write_text(c_text)
+        exe = Path(td) / "prog"
+        _run([cc(), *fl, str(src), *map(str, objs), "-o", str(exe), *LIBS], "the generated program")
+        os.replace(exe, cached) if use_cache else shutil.copy2(exe, cached)
+    _install(cached, out)
+    return False
+
+
+def _install(src: Path, out: Path) -> None:
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
+    shutil.copy2(src, tmp)
+    os.replace(tmp, out)

@@ -1,0 +1,394 @@
+"""LowIR -> C text (phase `c`).
+
+Expects a LowIR module: scalar temps, component slots (`name#i`), structured
+If/Loop/Exit.  Each temp becomes a `const` C local at its definition; phis are
+declared before their `if` and assigned in both branches; slots become fields
+of the globals struct `G` (inputs `in_*`, globals `gv_*`), of the strand
+struct `self` (`sv_*`), or C locals (`lv_*`).  Generated names come from temp
+numbers and source names only, so the text is deterministic.  The fixed parts
+(the superstep loop, argument table use, output writing) live in
+templates/main.c; this module fills in its `@@NAME@@` holes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dcc import ir
+from dcc.codegen_c import cast as C
+from dcc.diagnostics import InternalError
+from dcc.lowir.from_mid import component_slots, shape_of, scalar_of
+from dcc.types import BOOL, INT, REAL, STRING, BoolTy, ImageTy, IntTy, SeqTy, StringTy, TensorTy
+
+TEMPLATES = Path(__file__).parent / "templates"
+
+BINOPS = {
+    "radd": "+", "rsub": "-", "rmul": "*", "rdiv": "/",
+    "iadd": "+", "isub": "-", "imul": "*", "idiv": "/", "imod": "%",
+    "rlt": "<", "rle": "<=", "rgt": ">", "rge": ">=", "req": "==", "rne": "!=",
+    "ilt": "<", "ile": "<=", "igt": ">", "ige": ">=", "ieq": "==", "ine": "!=",
+    "beq": "==", "bne": "!=", "and": "&&", "or": "||",
+}
+MATH1 = {"rsqrt": "sqrt", "rabs": "fabs"}
+
+
+def ctype(ty: object) -> str:
+    match ty:
+        case TensorTy() | SeqTy():
+            return "dcc_real"
+        case IntTy():
+            return "dcc_int"
+        case BoolTy():
+            return "bool"
+        case StringTy():
+            return "const char *"
+        case ImageTy():
+            return "const dcc_image *"
+        case ("rarray", _):
+            return "dcc_real"
+    raise InternalError(f"c: no C type for {ty}")
+
+
+def real_lit(v: float) -> str:
+    if math.isnan(v):
+        return "((dcc_real)NAN)"
+    if math.isinf(v):
+        return "((dcc_real)INFINITY)" if v > 0 else "(-(dcc_real)INFINITY)"
+    text = repr(float(v))
+    return f"((dcc_real){text})"
+
+
+def c_string(s: str) -> str:
+    out = []
+    for ch in s:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif ord(ch) < 32 or ord(ch) > 126:
+            out.extend(f"\\{b:03o}" for b in ch.encode())
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def slot_lvalue(s: ir.Slot) -> str:
+    base, _, comp = s.name.partition("#")
+    base = base.replace("'", "_p").replace("$", "_")
+    prefix = {"input": "G->in_", "global": "G->gv_", "state": "self->sv_", "local": "lv_"}[s.kind]
+    return f"{prefix}{base}" + (f"[{comp}]" if comp else "")
+
+
+@dataclass
+class FuncEmitter:
+    kind: str                      # 'update', 'stabilize', 'init', 'plain', 'grid'
+    consts: dict[ir.Temp, object] = field(default_factory=dict)
+    locals: dict[str, object] = field(default_factory=dict)
+
+    def name(self, t: ir.Temp) -> str:
+        return f"t{t.id}"
+
+    def body(self, body: ir.Body) -> list[C.CStmt]:
+        out: list[C.CStmt] = []
+        for s in body:
+            out.extend(self.stmt(s))
+        return out
+
+    def stmt(self, s: ir.Stmt) -> list[C.CStmt]:
+        match s:
+            case ir.Let(dst=d, op=op):
+                if op == "pack":
+                    vals = ", ".join(self.name(a) for a in s.args)
+                    return [C.Line(f"const dcc_real {self.name(d)}[{len(s.args)}] = {{{vals}}};")]
+                if op in ("eigen2", "eigen3"):
+                    n = 2 if op == "eigen2" else 3
+                    t = self.name(d)
+                    return [C.Line(f"dcc_real {t}[{n + n * n}];"),
+                            C.Line(f"dcc_evecs{n}({self.name(s.args[0])}, {t}, {t} + {n});")]
+                if op == "const":
+                    self.consts[d] = s.attr("value")
+                return [C.Line(f"const {ctype(d.ty)} {self.name(d)} = {self.expr(s)};")]
+            case ir.GetSlot(dst=d, slot=slot):
+                self.note_local(slot)
+                ty = "const dcc_image *" if isinstance(slot.ty, ImageTy) else f"const {ctype(d.ty)}"
+                ref = "&" if isinstance(slot.ty, ImageTy) else ""
+                return [C.Line(f"{ty} {self.name(d)} = {ref}{slot_lvalue(slot)};")]
+            case ir.SetSlot(slot=slot, value=v):
+                self.note_local(slot)
+                return [C.Line(f"{slot_lvalue(slot)} = {self.name(v)};")]
+            case ir.If(cond=c, then=t, other=o, phis=phis):
+                decls = [C.Line(f"{ctype(p.dst.ty)} {self.name(p.dst)};") for p in phis]
+                tb = self.body(t) + [C.Line(f"{self.name(p.dst)} = {self.name(p.then)};") for p in phis]
+                ob = self.body(o) + [C.Line(f"{self.name(p.dst)} = {self.name(p.other)};") for p in phis]
+                return decls + [C.IfStmt(self.name(c), C.Block(tuple(tb)), C.Block(tuple(ob)))]
+            case ir.Loop(var=v, lo=lo, hi=hi, body=b):
+                head = f"dcc_int {self.name(v)} = {self.name(lo)}; {self.name(v)} <= {self.name(hi)}; {self.name(v)}++"
+                return [C.ForStmt(head, C.Block(tuple(self.body(b))))]
+            case ir.Exit(kind=k):
+                if self.kind != "update":
+                    raise InternalError(f"c: '{k}' outside a strand update")
+                if k == "stabilize":
+                    return [C.Line("dcc_strand_stabilize(G, self);"), C.Line("return DCC_STABILIZE;")]
+                return [C.Line("return DCC_DIE;" if k == "die" else "return DCC_ACTIVE;")]
+            case ir.Return(values=vs):
+                return [C.Line(f"out[{i}] = {self.name(v)};") for i, v in enumerate(vs)] + [C.Line("return;")]
+            case ir.Print(args=args):
+                return [C.Line(self.print_call(a)) for a in args] + [C.Line("fflush(dcc_out);")]
+        raise InternalError(f"c: unexpected statement {s}")
+
+    def note_local(self, slot: ir.Slot) -> None:
+        if slot.kind == "local":
+            base = slot.name.partition("#")[0]
+            n = int(slot.name.partition("#")[2] or 0) + 1
+            prev = self.locals.get(base)
+            self.locals[base] = (slot.ty, max(n, prev[1] if prev else 0), "#" in slot.name)
+
+    def local_decls(self) -> list[C.CStmt]:
+        out = []
+        for base, (ty, n, is_arr) in sorted(self.locals.items()):
+            name = "lv_" + base.replace("'", "_p").replace("$", "_")
+            init = "0" if ty != STRING else '""'
+            out.append(C.Line(f"{ctype(ty)} {name}{f'[{n}]' if is_arr else ''}"
+                              f"{' = {0}' if is_arr else f' = {init}'};"))
+        return out
+
+    def print_call(self, a: ir.Temp) -> str:
+        n = self.name(a)
+        match a.ty:
+            case StringTy():
+                return f"fputs({n}, dcc_out);"
+            case IntTy():
+                return f"dcc_print_int(dcc_out, {n});"
+            case BoolTy():
+                return f"dcc_print_bool(dcc_out, {n});"
+            case _:
+                return f"dcc_print_real(dcc_out, {n});"
+
+    def expr(self, s: ir.Let) -> str:
+        a = [self.name(x) for x in s.args]
+        op = s.op
+        if op in BINOPS:
+            return f"{a[0]} {BINOPS[op]} {a[1]}"
+        match op:
+            case "const":
+                v = s.attr("value")
+                if s.dst.ty == BOOL:
+                    return "true" if v else "false"
+                if s.dst.ty == INT:
+                    return str(int(v))
+                if s.dst.ty == STRING:
+                    return c_string(str(v))
+                return real_lit(float(v))
+            case "rneg" | "ineg":
+                return f"-{a[0]}"
+            case "not":
+                return f"!{a[0]}"
+            case "rsqrt" | "rabs":
+                return f"DCC_MATH({MATH1[op]})({a[0]})"
+            case "rsgn":
+                return f"(dcc_real)(({a[0]} > 0) - ({a[0]} < 0))"
+            case "rfn":
+                return f"DCC_MATH({s.attr('fn')})({a[0]})"
+            case "rfn2":
+                return f"DCC_MATH({s.attr('fn')})({a[0]}, {a[1]})"
+            case "rmin" | "imin":
+                return f"({a[0]} < {a[1]} ? {a[0]} : {a[1]})"
+            case "rmax" | "imax":
+                return f"({a[0]} > {a[1]} ? {a[0]} : {a[1]})"
+            case "iabs":
+                return f"({a[0]} < 0 ? -{a[0]} : {a[0]})"
+            case "rclamp":
+                lo, hi, x = a
+                return f"({x} <= {lo} ? {lo} : ({hi} <= {x} ? {hi} : {x}))"
+            case "select":
+                return f"{a[0]} ? {a[1]} : {a[2]}"
+            case "int2real":
+                return f"(dcc_real){a[0]}"
+            case "ifloor":
+                return f"(dcc_int)DCC_MATH(floor)({a[0]})"
+            case "seq_str":
+                return f"strcmp({a[0]}, {a[1]}) == 0"
+            case "sne_str":
+                return f"strcmp({a[0]}, {a[1]}) != 0"
+            case "img_M":
+                return f"{a[0]}->w2i[{3 * int(s.attr('i')) + int(s.attr('j'))}]"
+            case "img_t":
+                return f"{a[0]}->w2i_t[{int(s.attr('i'))}]"
+            case "img_size":
+                return f"{a[0]}->size[{int(s.attr('axis'))}]"
+            case "ictl":
+                ctl = {"safe": "clamp"}.get(str(s.attr("ctl")), str(s.attr("ctl")))
+                return f"dcc_{ctl}_index({a[1]}, {a[0]}->size[{int(s.attr('axis'))}])"
+            case "img_load":
+                img, ix, iy, iz = a
+                nc = s.args[0].ty.shape
+                ncomp = math.prod(nc) if nc else 1
+                addr = f"((size_t)({iz}) * {img}->size[1] + (size_t)({iy})) * {img}->size[0] + (size_t)({ix})"
+                if ncomp > 1:
+                    addr = f"({addr}) * {ncomp} + {int(s.attr('comp'))}"
+                return f"{img}->data[{addr}]"
+            case "aget":
+                return f"{a[0]}[{int(s.attr('i'))}]"
+        raise InternalError(f"c: no C form for LowIR op '{op}'")
+
+
+# ---------------------------------------------------------------- module
+
+
+def _decl(ty: object, name: str) -> str:
+    shape = shape_of(ty)
+    n = math.prod(shape) if shape else 0
+    if isinstance(ty, ImageTy):
+        return f"dcc_image {name};\n    const char *{name}_path;"
+    return f"{ctype(scalar_of(ty))} {name}{f'[{n}]' if n else ''};"
+
+
+def emit_module(mod: ir.Module, source_name: str) -> str:
+    """The whole C translation unit for an executable."""
+    parts = [f"/* Generated by dcc from {source_name}. Do not edit. */",
+             '#include "dcc/runtime.h"', "#include <math.h>", "#include <stdbool.h>",
+             "#include <stdlib.h>", "#include <string.h>", "",
+             "#ifdef DCC_DOUBLE", "#define DCC_MATH(f) f", "#else", "#define DCC_MATH(f) f##f", "#endif",
+             "static FILE *dcc_out;", ""]
+    parts.append("typedef struct {")
+    for inp in mod.inputs:
+        parts.append("    " + _decl(inp.slot.ty, "in_" + _cname(inp.slot.name)))
+        if isinstance(inp.slot.ty, BoolTy):
+            parts.append(f"    int32_t in_{_cname(inp.slot.name)}_b;")
+    for g in mod.globals:
+        parts.append("    " + _decl(g.ty, "gv_" + _cname(g.name)))
+    parts.append("    int dcc_unused;")
+    parts.append("} dcc_globals_t;")
+    parts.append("")
+    parts.append("typedef struct {")
+    for st in mod.state:
+        parts.append("    " + _decl(st.slot.ty, "sv_" + _cname(st.slot.name)))
+    parts.append("} dcc_strand_t;")
+    parts.append("")
+    parts.append("static void dcc_strand_stabilize(const dcc_globals_t *G, dcc_strand_t *self);")
+    sigs = {
+        "input_defaults": ("plain", "static void dcc_input_defaults(dcc_globals_t *G)"),
+        "global_init": ("plain", "static void dcc_global_init(dcc_globals_t *G)"),
+        "grid": ("grid", "static void dcc_grid(const dcc_globals_t *G, dcc_int *out)"),
+        "update": ("update", "static int dcc_strand_update(const dcc_globals_t *G, dcc_strand_t *self)"),
+        "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *G, dcc_strand_t *self)"),
+    }
+    for f in mod.funcs:
+        if f.name == "strand_init":
+            params = ", ".join(f"dcc_int t{p.id}" for p in f.params)
+            kind, sig = "plain", f"static void dcc_strand_init(const dcc_globals_t *G, dcc_strand_t *self{', ' if params else ''}{params})"
+        else:
+            kind, sig = sigs[f.name]
+        fe = FuncEmitter(kind)
+        stmts = fe.body(f.body)
+        if kind == "update":
+            stmts.append(C.Line("return DCC_ACTIVE;"))
+        body = fe.local_decls() + stmts
+        unused = ["(void)G;"] + (["(void)self;"] if "self" in sig else []) + (["(void)out;"] if "out" in sig else [])
+        parts.append(C.print_func(C.Func(sig, C.Block(tuple(C.Line(u) for u in unused) + tuple(body)))))
+        parts.append("")
+    parts.append(_main(mod, source_name))
+    return "\n".join(parts) + "\n"
+
+
+def _cname(n: str) -> str:
+    return n.replace("'", "_p").replace("$", "_")
+
+
+ARG_KIND = {BoolTy: "DCC_ARG_BOOL", IntTy: "DCC_ARG_INT", StringTy: "DCC_ARG_STRING"}
+
+
+def _main(mod: ir.Module, source_name: str) -> str:
+    img_defaults: dict[str, str] = mod.info.get("image_defaults", {})
+    loads = [(_cname(i.slot.name), i.slot.ty, i.slot.name in img_defaults, i)
+             for i in mod.inputs if isinstance(i.slot.ty, ImageTy)]
+    table = []
+    for inp in mod.inputs:
+        n, ty = _cname(inp.slot.name), inp.slot.ty
+        if isinstance(ty, ImageTy):
+            has = 1 if inp.slot.name in img_defaults else 0
+            table.append(f'        {{"{inp.slot.name}", {c_string(inp.desc)}, {c_string(inp.type_text)}, '
+                         f"DCC_ARG_FILE, 1, {has}, &G->in_{n}_path, 0}},")
+            continue
+        shape = shape_of(ty)
+        count = math.prod(shape) if shape else 1
+        kind = ARG_KIND.get(type(ty), "DCC_ARG_REAL")
+        dest = f"G->in_{n}" if shape else f"&G->in_{n}"
+        if isinstance(ty, BoolTy):
+            dest = f"&G->in_{n}_b"
+        table.append(f'        {{"{inp.slot.name}", {c_string(inp.desc)}, {c_string(inp.type_text)}, '
+                     f"{kind}, {count}, {int(inp.has_default)}, {dest}, 0}},")
+    bool_inputs = [inp for inp in mod.inputs if isinstance(inp.slot.ty, BoolTy)]
+    outputs = [st for st in mod.state if st.output]
+    tpl = (TEMPLATES / "main.c").read_text()
+    repl = {
+        "SOURCE": c_string(source_name),
+        "NINPUTS": str(max(1, len(table))),
+        "INPUT_TABLE": "\n".join(table) if table else '        {NULL, NULL, NULL, DCC_ARG_INT, 0, 0, NULL, 0},',
+        "NINPUTS_REAL": str(len(table)),
+        "BOOL_PRE": "\n".join(f"    G->in_{_cname(i.slot.name)}_b = G->in_{_cname(i.slot.name)};" for i in bool_inputs),
+        "BOOL_POST": "\n".join(f"    G->in_{_cname(i.slot.name)} = G->in_{_cname(i.slot.name)}_b != 0;" for i in bool_inputs),
+        "IMAGE_DEFAULTS": "\n".join(f"    G->in_{n}_path = {c_string(img_defaults[inp.slot.name])};"
+                                    for n, _, has, inp in loads if has),
+        "IMAGE_LOADS": "\n".join(_image_load(n, ty) for n, ty, _, _ in loads),
+        "IMAGE_FREES": "\n".join(f"    dcc_image_free(&G->in_{n});" for n, _, _, _ in loads),
+        "NOUTPUTS": str(len(outputs)),
+        "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}.nrrd"}},' for st in outputs),
+        "NITERS": str(len(mod.iter_names)),
+        "INIT_CALL": _init_call(len(mod.iter_names)),
+        "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names)) for i, st in enumerate(outputs)),
+    }
+    for k, v in repl.items():
+        tpl = tpl.replace(f"@@{k}@@", v)
+    return tpl.replace("@@BOOL_FIELDS_DECL@@", "")
+
+
+def _image_load(n: str, ty: ImageTy) -> str:
+    ncomp = math.prod(ty.shape) if ty.shape else 1
+    return (f"    if (dcc_image_load(&G->in_{n}, \"{n}\", G->in_{n}_path, {ty.dim}, {ncomp}, err, sizeof err) != 0) {{\n"
+            f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        return 1;\n    }}")
+
+
+def _init_call(niters: int) -> str:
+    if niters == 0:
+        return "dcc_strand_init(G, s);"
+    args = ", ".join(f"(dcc_int)(idx[{k}])" for k in range(niters))
+    return f"dcc_strand_init(G, s, {args});"
+
+
+def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
+    ty = st.slot.ty
+    shape = shape_of(ty)
+    ncomp = math.prod(shape) if shape else 1
+    name = "sv_" + _cname(st.slot.name)
+    if isinstance(ty, BoolTy):
+        ctype_, nt = "uint8_t", "DCC_NRRD_UINT8"
+    elif isinstance(ty, IntTy):
+        ctype_, nt = "dcc_int", "DCC_NRRD_INT32_OR_64"
+    else:
+        ctype_, nt = "dcc_real", "DCC_NRRD_REAL"
+    kind = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix",
+            (3, 3): "3D-matrix"}.get(shape, "list" if shape else None)
+    src = f"S[k].{name}[c]" if shape else f"S[k].{name}"
+    comp_axes = f"sizes[na] = {ncomp}; kinds[na] = {c_string(kind)}; na++;" if shape else ""
+    return f"""    {{
+        int sizes[8]; const char *kinds[8]; int na = 0;
+        {comp_axes}
+        for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)extent[a]; kinds[na] = "space"; na++; }}
+        {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nstrands ? nstrands : 1));
+        if (!buf) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto done; }}
+        for (size_t k = 0; k < nstrands; k++)
+            for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
+        (void)0;
+        if (dcc_nrrd_write(outputs[{i}].path, {nt}, na, sizes, kinds, buf, err, sizeof err) != 0) {{
+            fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
+        }}
+        free(buf);
+    }}"""
+
+
+_ = (REAL, field)

@@ -1,0 +1,154 @@
+"""The dcc command line and the phase ladder.
+
+    parse -> typecheck -> high -> high-normalize -> mid -> low -> c -> build
+
+`run_phase` times each phase, turns unexpected exceptions into an internal
+error naming the phase, and stops early for `--check`, `--print-ir` and
+`--emit-c`.  A user's mistake (CompileError) exits 1 with `file:line:col:`
+diagnostics; a compiler bug exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+from dcc.diagnostics import CompileError, InternalError, Source, render
+from dcc.options import Options
+
+T = TypeVar("T")
+
+PHASES = ("parse", "typecheck", "high", "high-normalize", "mid", "low", "c", "build")
+IR_STAGES = {"high": "high-normalize", "mid": "mid", "low": "low"}
+
+
+class PhaseFailure(Exception):
+    def __init__(self, phase: str, err: BaseException):
+        self.phase, self.err = phase, err
+
+
+def run_phase(name: str, timings: dict[str, float], fn: Callable[..., T], *args) -> T:
+    t0 = time.perf_counter()
+    try:
+        return fn(*args)
+    except CompileError:
+        raise
+    except RecursionError as e:
+        raise PhaseFailure(name, e) from e
+    except Exception as e:  # a compiler bug, never a user's mistake
+        raise PhaseFailure(name, e) from e
+    finally:
+        timings[name] = time.perf_counter() - t0
+
+
+def compile_program(opts: Options, timings: dict[str, float] | None = None) -> dict:
+    """Run the phases opts asks for; returns what they produced (keyed by phase)."""
+    from dcc import irprint
+    from dcc.codegen_c.build import build_executable
+    from dcc.codegen_c.emit import emit_module
+    from dcc.highir.from_ast import translate
+    from dcc.highir.normalize import normalize_module
+    from dcc.lowir.from_mid import lower
+    from dcc.lowir.optimize import optimize
+    from dcc.midir.from_high import expand_probes
+    from dcc.parser import parse
+    from dcc.typecheck import check
+
+    timings = {} if timings is None else timings
+    text = Path(opts.source).read_text(encoding="utf-8")
+    src = Source(opts.source, text)
+    res: dict = {"source": src}
+    prog = run_phase("parse", timings, parse, text, opts.source)
+    typed = run_phase("typecheck", timings, check, prog, src)
+    res["typed"] = typed
+    if opts.check_only:
+        return res
+    high = run_phase("high", timings, translate, typed)
+    high = run_phase("high-normalize", timings, normalize_module, high)
+    res["high"] = high
+    mid = run_phase("mid", timings, expand_probes, high)
+    res["mid"] = mid
+    low = run_phase("low", timings, lambda m: optimize(lower(m)), mid)
+    res["low"] = low
+    if opts.print_ir:
+        stage = {"high": high, "mid": mid, "low": low}[opts.ir_stage]
+        res["ir_text"] = irprint.print_module(stage, opts.print_ir)
+        return res
+    c_text = run_phase("c", timings, emit_module, low, Path(opts.source).name)
+    res["c"] = c_text
+    if opts.emit_c:
+        Path(opts.emit_c).write_text(c_text)
+    if opts.output is None:
+        return res
+    res["cached"] = run_phase("build", timings, build_executable, c_text, Path(opts.output),
+                              opts.double, opts.use_cache)
+    return res
+
+
+def parse_args(argv: list[str]) -> Options:
+    ap = argparse.ArgumentParser(prog="dcc", description="Compile a Diderot program to a native executable.")
+    ap.add_argument("source", help="the .diderot program")
+    ap.add_argument("-o", "--output", help="executable to write (default: the program's stem)")
+    ap.add_argument("--check", action="store_true", help="parse and type-check only")
+    ap.add_argument("--print-ir", choices=("text", "unicode", "latex"), help="print an IR stage and stop")
+    ap.add_argument("--ir-stage", choices=tuple(IR_STAGES), default="high", help="IR stage for --print-ir")
+    ap.add_argument("--emit-c", metavar="FILE", help="also write the generated C to FILE")
+    ap.add_argument("--double", action="store_true", help="64-bit reals (default: 32-bit float)")
+    ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
+    ap.add_argument("--timings", action="store_true", help="print the time each phase took")
+    a = ap.parse_args(argv)
+    out = a.output
+    if out is None and not (a.check or a.print_ir):
+        out = str(Path(a.source).with_suffix(""))
+        if out == a.source:
+            out += ".exe"
+    if a.check or a.print_ir:
+        out = None
+    return Options(source=a.source, output=out, check_only=a.check, print_ir=a.print_ir,
+                   ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double, use_cache=not a.no_cache,
+                   timings=a.timings)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    opts = parse_args(argv)
+    timings: dict[str, float] = {}
+    try:
+        src_path = Path(opts.source)
+        if not src_path.is_file():
+            print(f"dcc: error: cannot read '{opts.source}': no such file", file=sys.stderr)
+            return 1
+        res = compile_program(opts, timings)
+    except CompileError as e:
+        src = Source(opts.source, _read(opts.source))
+        for d in e.diags:
+            print(render(src, d), file=sys.stderr)
+        return 1
+    except PhaseFailure as f:
+        detail = f"{type(f.err).__name__}: {f.err}" if not isinstance(f.err, InternalError) else str(f.err)
+        print(f"dcc: internal compiler error in phase {f.phase}: {detail}", file=sys.stderr)
+        return 2
+    except UnicodeDecodeError:
+        print(f"dcc: error: '{opts.source}' is not UTF-8 text", file=sys.stderr)
+        return 1
+    if "ir_text" in res:
+        sys.stdout.write(res["ir_text"])
+    if opts.timings:
+        for k, v in timings.items():
+            print(f"{k:16s} {v * 1000:8.1f} ms", file=sys.stderr)
+    return 0
+
+
+def _read(path: str) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return ""
+
+
+if __name__ == "__main__":
+    sys.exit(main())

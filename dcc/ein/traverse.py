@@ -1,0 +1,263 @@
+"""Generic traversal of EIN terms: children, index and parameter maps, predicates.
+
+One child-mapping helper (`map_children`) replaces visitor classes. Index
+substitution (`subst_index`) is capture-avoiding: a `Sum` binder that would
+capture a variable of the replacement is renamed to a fresh variable first.
+Every rebuilding function returns the same object when nothing changed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from functools import lru_cache
+
+from .terms import (
+    Add, Apply, C, Clamp, Const, Conv, Delta, Div, Eps2, Epsilon, Field, Index, Lift, Neg,
+    Op1, PowInt, Probe, Prod, Sub, Sum, Tensor, Term, V,
+)
+
+
+def children(t: Term) -> tuple[Term, ...]:
+    """The direct sub-terms of t."""
+    match t:
+        case Lift(e) | Apply(_, e) | Probe(e, _) | Sum(_, e) | Neg(e) | Op1(_, e) | PowInt(e, _):
+            return (e,)
+        case Sub(a, b) | Div(a, b):
+            return (a, b)
+        case Clamp(lo, hi, x):
+            return (lo, hi, x)
+        case Add(ts) | Prod(ts):
+            return ts
+        case _:
+            return ()
+
+
+def with_children(t: Term, kids: tuple[Term, ...]) -> Term:
+    """t with its sub-terms replaced by kids (t itself if they are identical)."""
+    old = children(t)
+    if len(old) == len(kids) and all(a is b for a, b in zip(old, kids)):
+        return t
+    match t:
+        case Lift():
+            return Lift(kids[0])
+        case Apply(dx, _):
+            return Apply(dx, kids[0])
+        case Probe(_, pos):
+            return Probe(kids[0], pos)
+        case Sum(binds, _):
+            return Sum(binds, kids[0])
+        case Neg():
+            return Neg(kids[0])
+        case Op1(fn, _):
+            return Op1(fn, kids[0])
+        case PowInt(_, n):
+            return PowInt(kids[0], n)
+        case Sub():
+            return Sub(kids[0], kids[1])
+        case Div():
+            return Div(kids[0], kids[1])
+        case Clamp():
+            return Clamp(kids[0], kids[1], kids[2])
+        case Add():
+            return Add(tuple(kids))
+        case Prod():
+            return Prod(tuple(kids))
+    raise TypeError(f"{type(t).__name__} has no children")
+
+
+def map_children(t: Term, fn: Callable[[Term], Term]) -> Term:
+    """t with fn applied to each direct sub-term."""
+    kids = children(t)
+    if not kids:
+        return t
+    return with_children(t, tuple(fn(k) for k in kids))
+
+
+def walk(t: Term) -> Iterator[Term]:
+    """All sub-terms of t, pre-order, t first."""
+    yield t
+    for k in children(t):
+        yield from walk(k)
+
+
+# ---- indices -------------------------------------------------------------------
+
+
+def own_indices(t: Term) -> tuple[Index, ...]:
+    """The index terms held directly by t (not by its children, not binders)."""
+    match t:
+        case Tensor(_, alpha) | Field(_, alpha):
+            return alpha
+        case Conv(_, alpha, _, dx):
+            return alpha + dx
+        case Apply(dx, _):
+            return dx
+        case Delta(i, j) | Eps2(i, j):
+            return (i, j)
+        case Epsilon(i, j, k):
+            return (i, j, k)
+        case _:
+            return ()
+
+
+def map_own_indices(t: Term, fn: Callable[[Index], Index]) -> Term:
+    """t with fn applied to the indices it holds directly."""
+    old = own_indices(t)
+    if not old:
+        return t
+    new = tuple(fn(i) for i in old)
+    if new == old:
+        return t
+    match t:
+        case Tensor(p, _):
+            return Tensor(p, new)
+        case Field(p, _):
+            return Field(p, new)
+        case Conv(img, alpha, krn, _):
+            return Conv(img, new[: len(alpha)], krn, new[len(alpha):])
+        case Apply(_, e):
+            return Apply(new, e)
+        case Delta():
+            return Delta(*new)
+        case Eps2():
+            return Eps2(*new)
+        case Epsilon():
+            return Epsilon(*new)
+    raise AssertionError(t)
+
+
+def _vars_of(idx: tuple[Index, ...]) -> frozenset[int]:
+    return frozenset(i.i for i in idx if isinstance(i, V))
+
+
+@lru_cache(maxsize=1 << 16)
+def free_vars(t: Term) -> frozenset[int]:
+    """Index variables occurring free in t."""
+    own = _vars_of(own_indices(t))
+    kids = frozenset().union(*(free_vars(k) for k in children(t)))
+    if isinstance(t, Sum):
+        kids -= {b[0] for b in t.binds}
+    return own | kids
+
+
+@lru_cache(maxsize=1 << 16)
+def all_vars(t: Term) -> frozenset[int]:
+    """Every index variable in t, free or bound."""
+    own = _vars_of(own_indices(t))
+    if isinstance(t, Sum):
+        own |= {b[0] for b in t.binds}
+    return own.union(*(all_vars(k) for k in children(t)))
+
+
+def fresh_var(*terms: Term, extra: frozenset[int] | set[int] = frozenset()) -> int:
+    """A variable number above every variable of terms and extra."""
+    used = frozenset(extra).union(*(all_vars(t) for t in terms))
+    return max(used, default=-1) + 1
+
+
+def mentions(t: Term, var: int) -> bool:
+    """Whether variable var occurs free in t."""
+    return var in free_vars(t)
+
+
+def subst_index(t: Term, mapping: Mapping[int, Index]) -> Term:
+    """Replace free variables by indices (capture-avoiding)."""
+    mapping = {k: v for k, v in mapping.items() if k in free_vars(t)}
+    if not mapping:
+        return t
+    if isinstance(t, Sum):
+        return _subst_sum(t, mapping)
+    t = map_own_indices(t, lambda i: mapping.get(i.i, i) if isinstance(i, V) else i)
+    return map_children(t, lambda k: subst_index(k, mapping))
+
+
+def _subst_sum(t: Sum, mapping: Mapping[int, Index]) -> Term:
+    """subst_index under a binder, renaming binders that would capture."""
+    targets = _vars_of(tuple(mapping.values()))
+    clash = [b[0] for b in t.binds if b[0] in targets]
+    if clash:
+        t = rename_binders(t, clash, extra=targets | set(mapping))
+    return Sum(t.binds, subst_index(t.e, mapping))
+
+
+def rename_binders(t: Sum, which: list[int], extra: frozenset[int] | set[int] = frozenset()) -> Sum:
+    """Alpha-convert the binders `which` of t to fresh variables."""
+    nxt = fresh_var(t, extra=extra)
+    ren: dict[int, Index] = {}
+    binds = []
+    for var, lo, hi in t.binds:
+        if var in which:
+            ren[var] = V(nxt)
+            var, nxt = nxt, nxt + 1
+        binds.append((var, lo, hi))
+    return Sum(tuple(binds), subst_index(t.e, ren))
+
+
+def rename_all_binders(t: Term, start: int) -> tuple[Term, int]:
+    """Give every Sum binder in t a distinct fresh variable >= start; returns next free."""
+    if isinstance(t, Sum):
+        ren = {}
+        binds = []
+        for var, lo, hi in t.binds:
+            ren[var] = V(start)
+            binds.append((start, lo, hi))
+            start += 1
+        body, start = rename_all_binders(subst_index(t.e, ren), start)
+        return Sum(tuple(binds), body), start
+    kids = []
+    for k in children(t):
+        k, start = rename_all_binders(k, start)
+        kids.append(k)
+    return (with_children(t, tuple(kids)) if kids else t), start
+
+
+def map_params(t: Term, fn: Callable[[int], int]) -> Term:
+    """Renumber parameter references (tensor, field, image, kernel, probe position)."""
+    match t:
+        case Tensor(p, alpha):
+            return t if fn(p) == p else Tensor(fn(p), alpha)
+        case Field(p, alpha):
+            return t if fn(p) == p else Field(fn(p), alpha)
+        case Conv(img, alpha, krn, dx):
+            if (fn(img), fn(krn)) == (img, krn):
+                return t
+            return Conv(fn(img), alpha, fn(krn), dx)
+        case Probe(e, pos):
+            e2 = map_params(e, fn)
+            return t if (e2 is e and fn(pos) == pos) else Probe(e2, fn(pos))
+    return map_children(t, lambda k: map_params(k, fn))
+
+
+def sort_key(i: Index) -> tuple[int, int]:
+    """Canonical order of indices: constants first, then variables, by number."""
+    return (0, i.k) if isinstance(i, C) else (1, i.i)
+
+
+# ---- predicates ------------------------------------------------------------------
+
+
+@lru_cache(maxsize=1 << 16)
+def varies(t: Term) -> bool:
+    """Whether t depends on the position: a Field/Conv/Apply outside any Probe or Lift."""
+    match t:
+        case Field() | Conv() | Apply():
+            return True
+        case Probe() | Lift():
+            return False
+    return any(varies(k) for k in children(t))
+
+
+@lru_cache(maxsize=1 << 16)
+def is_field_term(t: Term) -> bool:
+    """Whether t is field-valued: it holds a Field/Conv/Lift/Apply outside any Probe."""
+    match t:
+        case Field() | Conv() | Apply() | Lift():
+            return True
+        case Probe():
+            return False
+    return any(is_field_term(k) for k in children(t))
+
+
+def is_const(t: Term, value: int | None = None) -> bool:
+    """Whether t is a Const (with the given value, if any)."""
+    return isinstance(t, Const) and (value is None or t.value == value)

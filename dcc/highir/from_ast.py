@@ -1,0 +1,543 @@
+"""Typed AST -> HighIR (phase `high`).
+
+Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
+`dcc.ir.Module` in which
+
+* tensor and field operators are `ein` Lets (attrs `ein`) built from the
+  operator templates; int/bool/string operations and math functions on reals
+  are plain ops;
+* fields are values: a field-valued global is rematerialized (its definition
+  translated again) wherever it is used, so every field temp is defined in
+  the body that probes it and normalization can substitute it statically;
+* user functions are inlined (locals renamed per call site);
+* `&&`, `||` and `e1 if c else e2` are `If`s with phis (short-circuit);
+* every probe records the `inside` facts that hold where it is evaluated
+  (attrs `facts`: (position temp id, image name, support)), so the middle end
+  can drop bounds checks that a dominating `inside(x, F)` already implies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from dcc import ast as A
+from dcc import ir
+from dcc.diagnostics import CompileError, Diagnostic, Span
+from dcc.highir.templates import ein_for, field_images
+from dcc.types import (
+    BOOL, INT, REAL, STRING, FieldTy, ImageTy, KernelTy, SeqTy, TensorTy, Type,
+)
+
+Fact = tuple[int, str, int]  # (position temp id, image name, kernel support)
+
+
+def unsupported(span: Span, what: str) -> CompileError:
+    return CompileError(Diagnostic(span, f"{what} is not supported by dcc's back end yet", "error", "E900"))
+
+
+@dataclass
+class Ctx:
+    """Per-body translation context (copied for nested bodies)."""
+
+    env: dict[str, object]                  # name -> Temp (immutable) or ir.Slot
+    cache: dict[ir.Slot, ir.Temp]           # current value of slots in this body
+    facts: frozenset[Fact] = frozenset()
+    func_depth: int = 0
+
+    def child(self, facts: frozenset[Fact] = frozenset()) -> Ctx:
+        return Ctx(dict(self.env), dict(self.cache), self.facts | facts, self.func_depth)
+
+
+@dataclass
+class Translator:
+    prog: A.Program
+    counter: list[int] = field(default_factory=lambda: [0])
+    inputs: dict[str, ir.Slot] = field(default_factory=dict)
+    globals: dict[str, ir.Slot] = field(default_factory=dict)
+    field_defs: dict[str, A.Expr] = field(default_factory=dict)
+    funcs: dict[str, A.FuncDecl] = field(default_factory=dict)
+    state: dict[str, ir.Slot] = field(default_factory=dict)
+    bool_defs: dict[ir.Temp, tuple] = field(default_factory=dict)
+    local_names: dict[str, int] = field(default_factory=dict)
+
+    # ------------------------------------------------------------ helpers
+
+    def local_slot(self, name: str, ty: Type) -> ir.Slot:
+        n = self.local_names.get(name, 0)
+        self.local_names[name] = n + 1
+        return ir.Slot("local", name if n == 0 else f"{name}_{n}", ty)
+
+    def read_slot(self, slot: ir.Slot, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        if slot in ctx.cache:
+            return ctx.cache[slot]
+        t = b.temp(slot.ty)
+        b.emit(ir.GetSlot(t, slot))
+        ctx.cache[slot] = t
+        return t
+
+    def write_slot(self, slot: ir.Slot, v: ir.Temp, b: ir.Builder, ctx: Ctx) -> None:
+        b.emit(ir.SetSlot(slot, v))
+        ctx.cache[slot] = v
+
+    def const(self, b: ir.Builder, ty: Type, value: object) -> ir.Temp:
+        return b.let(ty, "const", (), (("value", value),))
+
+    def ein(self, b: ir.Builder, op: str, args: list[ir.Temp], attrs: dict, ty: Type,
+            ctx: Ctx, span: Span) -> ir.Temp:
+        e = ein_for(op, [a.ty for a in args], attrs, ty, span)
+        extra: tuple = ()
+        if ctx.facts:
+            extra = (("facts", ctx.facts),)
+        return b.let(ty, "ein", tuple(args), (("ein", e),) + extra)
+
+    # ------------------------------------------------------------ facts
+
+    def facts_of(self, t: ir.Temp, truth: bool) -> frozenset[Fact]:
+        """inside-facts implied by boolean temp t having value `truth`."""
+        d = self.bool_defs.get(t)
+        match d:
+            case ("not", a):
+                return self.facts_of(a, not truth)
+            case ("and", x, y) if truth:
+                return self.facts_of(x, True) | self.facts_of(y, True)
+            case ("or", x, y) if not truth:
+                return self.facts_of(x, False) | self.facts_of(y, False)
+            case ("inside", pos, imgs) if truth:
+                return frozenset((pos.id, name, s) for name, s in imgs)
+        return frozenset()
+
+    # ------------------------------------------------------------ expressions
+
+    def expr(self, e: A.Expr, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        match e:
+            case A.IntLit(value=v):
+                return self.const(b, INT, v)
+            case A.RealLit(value=v):
+                return self.const(b, REAL, float(v))
+            case A.BoolLit(value=v):
+                return self.const(b, BOOL, bool(v))
+            case A.StringLit(value=v):
+                return self.const(b, STRING, v)
+            case A.Var():
+                return self.var(e, b, ctx)
+            case A.Prim():
+                return self.prim(e, b, ctx)
+            case A.FuncCall():
+                return self.call(e, b, ctx)
+            case A.Probe(field=f, pos=p):
+                ft = self.expr(f, b, ctx)
+                pt = self.expr(p, b, ctx)
+                return self.ein(b, "probe", [ft, pt], {}, e.ty, ctx, e.span)
+            case A.Cond(cond=c, then=t, other=o):
+                ct = self.expr(c, b, ctx)
+                return self.branch_value(ct, lambda bb, cc: self.expr(t, bb, cc),
+                                         lambda bb, cc: self.expr(o, bb, cc), e.ty, b, ctx)
+            case A.TensorCons(elems=es):
+                args = [self.expr(x, b, ctx) for x in es]
+                if isinstance(e.ty, FieldTy):
+                    return self.ein(b, "field_cons", args, {}, e.ty, ctx, e.span)
+                return b.let(e.ty, "cons", tuple(args))
+            case A.SeqCons(elems=es):
+                args = [self.expr(x, b, ctx) for x in es]
+                return b.let(e.ty, "seq_cons", tuple(args))
+            case A.Identity(dim=d):
+                return self.ein(b, "identity", [], {"dim": d}, e.ty, ctx, e.span)
+            case A.Zeros():
+                return self.ein(b, "zeros", [], {}, e.ty, ctx, e.span)
+            case A.LoadImage(path=p):
+                return b.let(e.ty, "load_image", (), (("path", p),))
+            case _:
+                raise unsupported(e.span, type(e).__name__)
+
+    def var(self, e: A.Var, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        if isinstance(e.ty, KernelTy):
+            return b.let(e.ty, "kernel", (), (("name", e.name),))
+        if e.name in ctx.env:
+            v = ctx.env[e.name]
+            return self.read_slot(v, b, ctx) if isinstance(v, ir.Slot) else v
+        if e.name in self.field_defs:
+            # rematerialize the field's definition in the global scope
+            gctx = Ctx(self.global_env(), {}, ctx.facts)
+            return self.expr(self.field_defs[e.name], b, gctx)
+        slot = self.globals.get(e.name) or self.inputs.get(e.name)
+        if slot is None:
+            raise unsupported(e.span, f"variable '{e.name}' of kind '{e.kind}'")
+        return self.read_slot(slot, b, ctx)
+
+    def global_env(self) -> dict[str, object]:
+        env: dict[str, object] = {}
+        env.update(self.inputs)
+        env.update(self.globals)
+        return env
+
+    def branch_value(self, cond: ir.Temp, then_fn, other_fn, ty: Type, b: ir.Builder,
+                     ctx: Ctx) -> ir.Temp:
+        bt, bo = b.nested(), b.nested()
+        ct = ctx.child(self.facts_of(cond, True))
+        co = ctx.child(self.facts_of(cond, False))
+        vt = then_fn(bt, ct)
+        vo = other_fn(bo, co)
+        dst = b.temp(ty)
+        b.emit(ir.If(cond, bt.body(), bo.body(), (ir.Phi(dst, vt, vo),)))
+        self.forget_assigned(bt.body() + bo.body(), ctx)
+        return dst
+
+    def forget_assigned(self, body: ir.Body, ctx: Ctx) -> None:
+        for s in ir.walk(body):
+            if isinstance(s, ir.SetSlot):
+                ctx.cache.pop(s.slot, None)
+
+    SCALAR_OPS = {
+        "iadd", "isub", "imul", "idiv", "imod", "ineg", "iabs", "imin", "imax",
+        "ilt", "ile", "igt", "ige", "ieq", "ine", "rlt", "rle", "rgt", "rge", "req", "rne",
+        "beq", "bne", "seq_str", "sne_str", "int2real", "pow", "fn2", "length",
+        "num_active", "num_strands", "num_stable",
+    }
+    TENSOR_OPS = {
+        "add", "sub", "neg", "mul", "scale", "div", "inner", "outer", "colon", "cross", "norm",
+        "normalize", "trace", "det", "inv", "transpose", "modulate", "pow_int", "clamp",
+        "lerp3", "lerp5", "index", "conv", "grad", "diff_outer", "divergence", "curl", "lift",
+    }
+
+    def prim(self, e: A.Prim, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        op = e.op
+        attrs = dict(e.attrs)
+        if op in ("and", "or"):
+            return self.logical(e, b, ctx)
+        if op == "border":
+            img = self.expr(e.args[0], b, ctx)
+            return b.let(e.ty, "border", (img,), (("ctl", attrs["ctl"]),))
+        args = [self.expr(a, b, ctx) for a in e.args]
+        if op == "not":
+            t = b.let(BOOL, "not", tuple(args))
+            self.bool_defs[t] = ("not", args[0])
+            return t
+        if op == "inside":
+            imgs = field_images(e.args[1], self.field_defs)
+            t = b.let(BOOL, "inside", tuple(args), (("images", imgs),))
+            self.bool_defs[t] = ("inside", args[0], imgs)
+            return t
+        if op in ("evals", "evecs"):
+            return b.let(e.ty, op, tuple(args))
+        if op == "seq_index":
+            return b.let(e.ty, "seq_index", tuple(args))
+        if op == "fn1":
+            if isinstance(args[0].ty, FieldTy):
+                return self.ein(b, "fn1", args, attrs, e.ty, ctx, e.span)
+            return b.let(e.ty, "fn1", tuple(args), tuple(sorted(attrs.items())))
+        if op in self.SCALAR_OPS:
+            return b.let(e.ty, op, tuple(args), tuple(sorted(attrs.items())))
+        if op in self.TENSOR_OPS:
+            return self.ein(b, op, args, attrs, e.ty, ctx, e.span)
+        raise unsupported(e.span, f"operator '{op}'")
+
+    def logical(self, e: A.Prim, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        """a && b = (b if a else false); a || b = (true if a else b)."""
+        a = self.expr(e.args[0], b, ctx)
+        rhs = e.args[1]
+        if e.op == "and":
+            t = self.branch_value(a, lambda bb, cc: self.expr(rhs, bb, cc),
+                                  lambda bb, cc: self.const(bb, BOOL, False), BOOL, b, ctx)
+        else:
+            t = self.branch_value(a, lambda bb, cc: self.const(bb, BOOL, True),
+                                  lambda bb, cc: self.expr(rhs, bb, cc), BOOL, b, ctx)
+        phi = b.stmts[-1].phis[0]
+        self.bool_defs[t] = (e.op, a, phi.then if e.op == "and" else phi.other)
+        return t
+
+    # ------------------------------------------------------------ functions
+
+    def call(self, e: A.FuncCall, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        fd = self.funcs[e.name]
+        if ctx.func_depth > 64:
+            raise unsupported(e.span, "recursion")
+        args = [self.expr(a, b, ctx) for a in e.args]
+        fctx = Ctx(self.global_env(), {}, ctx.facts, ctx.func_depth + 1)
+        # globals read inside the function share the caller's cached values
+        fctx.cache = {s: t for s, t in ctx.cache.items() if s.kind in ("global", "input")}
+        for p, a in zip(fd.params, args):
+            fctx.env[p.name] = a
+        ret_ty = e.ty
+        if isinstance(fd.body, A.Block):
+            v = self.func_block(fd.body, ret_ty, b, fctx)
+        else:
+            v = self.expr(fd.body, b, fctx)
+        for s, t in fctx.cache.items():
+            if s.kind in ("global", "input") and s in ctx.cache:
+                ctx.cache[s] = t
+        return v
+
+    def func_block(self, body: A.Block, ty: Type, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        stmts = list(body.stmts)
+        if stmts and isinstance(stmts[-1], A.Return) and not any(_has_return(s) for s in stmts[:-1]):
+            for s in stmts[:-1]:
+                self.stmt(s, b, ctx)
+            return self.expr(stmts[-1].value, b, ctx)
+        ret = self.local_slot("$ret", ty)
+        done = self.local_slot("$done", BOOL)
+        self.write_slot(done, self.const(b, BOOL, False), b, ctx)
+        ctx.env["$ret"], ctx.env["$done"] = ret, done
+        self.guarded_stmts(stmts, b, ctx)
+        return self.read_slot(ret, b, ctx)
+
+    def guarded_stmts(self, stmts: list[A.Stmt], b: ir.Builder, ctx: Ctx) -> None:
+        """Translate statements; after one that may return, the rest runs under !done."""
+        for i, s in enumerate(stmts):
+            self.stmt(s, b, ctx)
+            if _always_returns(s):
+                return
+            if _has_return(s) and i + 1 < len(stmts):
+                done = self.read_slot(ctx.env["$done"], b, ctx)
+                bt = b.nested()
+                cctx = ctx.child()
+                self.guarded_stmts(stmts[i + 1:], bt, cctx)
+                b.emit(ir.If(done, (), bt.body()))
+                self.forget_assigned(bt.body(), ctx)
+                return
+
+    # ------------------------------------------------------------ statements
+
+    def stmt(self, s: A.Stmt, b: ir.Builder, ctx: Ctx) -> None:
+        match s:
+            case A.Block(stmts=ss):
+                # a block scopes names, but slot values and facts flow on (straight-line code)
+                inner = ctx.child()
+                for x in ss:
+                    self.stmt(x, b, inner)
+                ctx.cache, ctx.facts = inner.cache, inner.facts
+            case A.VarDecl(name=n, init=init):
+                slot = self.local_slot(n, s.ty)
+                ctx.env[n] = slot
+                if init is not None:
+                    self.write_slot(slot, self.expr(init, b, ctx), b, ctx)
+            case A.Assign():
+                self.assign(s, b, ctx)
+            case A.If(cond=c, then=t, other=o):
+                self.if_stmt(c, t, o, b, ctx)
+            case A.Stabilize():
+                b.emit(ir.Exit("stabilize"))
+            case A.Die():
+                b.emit(ir.Exit("die"))
+            case A.Continue():
+                b.emit(ir.Exit("continue"))
+            case A.Return(value=v):
+                if "$ret" not in ctx.env:
+                    raise unsupported(s.span, "return outside a function")
+                self.write_slot(ctx.env["$ret"], self.expr(v, b, ctx), b, ctx)
+                self.write_slot(ctx.env["$done"], self.const(b, BOOL, True), b, ctx)
+            case A.Print(args=args):
+                b.emit(ir.Print(tuple(self.expr(a, b, ctx) for a in args)))
+            case A.Foreach(var=v, domain=A.Range(lo=lo, hi=hi), body=body):
+                lo_t, hi_t = self.expr(lo, b, ctx), self.expr(hi, b, ctx)
+                bb = b.nested()
+                it = bb.temp(INT)
+                cctx = ctx.child()
+                cctx.cache = {k: t for k, t in ctx.cache.items() if k.kind in ("input",)}
+                cctx.env[v] = it
+                self.stmt(body, bb, cctx)
+                b.emit(ir.Loop(it, lo_t, hi_t, bb.body()))
+                self.forget_assigned(bb.body(), ctx)
+            case _:
+                raise unsupported(s.span, f"the statement '{type(s).__name__}'")
+
+    def if_stmt(self, c: A.Expr, t: A.Stmt, o: A.Stmt | None, b: ir.Builder, ctx: Ctx) -> None:
+        ct = self.expr(c, b, ctx)
+        f_true, f_false = self.facts_of(ct, True), self.facts_of(ct, False)
+        bt, bo = b.nested(), b.nested()
+        self.stmt(t, bt, ctx.child(f_true))
+        if o is not None:
+            self.stmt(o, bo, ctx.child(f_false))
+        b.emit(ir.If(ct, bt.body(), bo.body()))
+        self.forget_assigned(bt.body() + bo.body(), ctx)
+        if ir.always_exits(bt.body()):
+            ctx.facts = ctx.facts | f_false
+        if o is not None and ir.always_exits(bo.body()):
+            ctx.facts = ctx.facts | f_true
+
+    ASSIGN_OPS = {"+=": "add", "-=": "sub", "*=": "*", "/=": "/", "%=": "imod"}
+
+    def assign(self, s: A.Assign, b: ir.Builder, ctx: Ctx) -> None:
+        slot = ctx.env.get(s.name) or self.state.get(s.name) or self.globals.get(s.name) \
+            or self.inputs.get(s.name)
+        if not isinstance(slot, ir.Slot):
+            raise unsupported(s.span, f"assignment to '{s.name}'")
+        v = self.expr(s.value, b, ctx)
+        if s.op != "=":
+            cur = self.read_slot(slot, b, ctx)
+            v = self.combine(self.ASSIGN_OPS[s.op], cur, v, slot.ty, b, ctx, s.span)
+        self.write_slot(slot, v, b, ctx)
+
+    def combine(self, op: str, cur: ir.Temp, v: ir.Temp, ty: Type, b: ir.Builder, ctx: Ctx,
+                span: Span) -> ir.Temp:
+        if ty == INT:
+            iop = {"add": "iadd", "sub": "isub", "*": "imul", "/": "idiv", "imod": "imod"}[op]
+            return b.let(INT, iop, (cur, v))
+        if v.ty == INT:
+            v = b.let(REAL, "int2real", (v,))
+        if op in ("add", "sub"):
+            return self.ein(b, op, [cur, v], {}, ty, ctx, span)
+        if op == "*":
+            if ty == REAL:
+                return self.ein(b, "mul", [cur, v], {}, ty, ctx, span)
+            return self.ein(b, "scale", [v, cur], {}, ty, ctx, span)
+        return self.ein(b, "div", [cur, v], {}, ty, ctx, span)
+
+    # ------------------------------------------------------------ program
+
+    def module(self) -> ir.Module:
+        p = self.prog
+        infos: list[ir.InputInfo] = []
+        image_defaults: dict[str, str] = {}
+        defaults = ir.Builder(self.counter)
+        dctx = Ctx({}, {})
+        for d in p.decls:
+            match d:
+                case A.InputDecl():
+                    slot = ir.Slot("input", d.name, d.ty)
+                    self.inputs[d.name] = slot
+                    has_def = d.default is not None
+                    if has_def and isinstance(d.ty, ImageTy | SeqTy) and isinstance(d.default, A.LoadImage):
+                        image_defaults[d.name] = d.default.path
+                    elif has_def:
+                        self.write_slot(slot, self.expr(d.default, defaults, dctx), defaults, dctx)
+                    infos.append(ir.InputInfo(slot, d.desc or "", has_def, _type_text(d.type)))
+                case A.FuncDecl():
+                    self.funcs[d.name] = d
+        ginit = ir.Builder(self.counter)
+        gctx = Ctx(self.global_env(), {})
+        for d in p.decls:
+            if isinstance(d, A.GlobalDecl):
+                if isinstance(d.ty, FieldTy) or isinstance(d.ty, KernelTy):
+                    self.field_defs[d.name] = d.init
+                    continue
+                slot = ir.Slot("global", d.name, d.ty)
+                self.globals[d.name] = slot
+                gctx.env[d.name] = slot
+                if d.init is not None:
+                    self.write_slot(slot, self.expr(d.init, ginit, gctx), ginit, gctx)
+        strand = p.strands[0] if p.strands else None
+        init = p.initially
+        if strand is None or init is None:
+            raise CompileError(Diagnostic(p.span, "program has no strand or no initially", "error"))
+        funcs = [ir.Func("input_defaults", (), defaults.body()), ir.Func("global_init", (), ginit.body())]
+        funcs.append(self.grid_func(init))
+        funcs.append(self.strand_init(strand, init))
+        for m in ("update", "stabilize"):
+            funcs.append(self.method(strand, m))
+        gu = next((d for d in p.decls if isinstance(d, A.GlobalBlock) and d.kind == "update"), None)
+        if gu is not None:
+            raise unsupported(gu.span, "a global update block")
+        states = tuple(ir.StateInfo(self.state[sd.name], sd.output) for sd in strand.state)
+        extra = tuple(ir.StateInfo(s, False) for n, s in self.state.items()
+                      if n not in {sd.name for sd in strand.state})
+        mod = ir.Module("high", _stem(p.path), strand.name, tuple(infos),
+                        tuple(self.globals.values()), states + extra, tuple(funcs),
+                        init.kind, tuple(i.var for i in init.iters), self.counter[0])
+        mod.info["image_defaults"] = image_defaults
+        return mod
+
+    def grid_func(self, init: A.Initially) -> ir.Func:
+        b = ir.Builder(self.counter)
+        ctx = Ctx(self.global_env(), {})
+        vals: list[ir.Temp] = []
+        for it in init.iters:
+            vals += [self.expr(it.lo, b, ctx), self.expr(it.hi, b, ctx)]
+        b.emit(ir.Return(tuple(vals)))
+        return ir.Func("grid", (), b.body())
+
+    def strand_init(self, strand: A.StrandDecl, init: A.Initially) -> ir.Func:
+        if init.kind != "array":
+            raise unsupported(init.span, "a strand collection (initially { ... })")
+        b = ir.Builder(self.counter)
+        ctx = Ctx(self.global_env(), {})
+        params = tuple(b.temp(INT) for _ in init.iters)
+        for it, t in zip(init.iters, params):
+            ctx.env[it.var] = t
+        args = [self.expr(a, b, ctx) for a in init.args]
+        used_in_methods = _names_used(tuple(m.body for m in strand.methods))
+        for p, a in zip(strand.params, args):
+            if p.name in used_in_methods:
+                slot = ir.Slot("state", p.name, p.ty)
+                self.state[p.name] = slot
+                self.write_slot(slot, a, b, ctx)
+            ctx.env[p.name] = a
+        for sd in strand.state:
+            slot = ir.Slot("state", sd.name, sd.ty)
+            self.state[sd.name] = slot
+            ctx.env[sd.name] = slot
+            if sd.init is not None:
+                self.write_slot(slot, self.expr(sd.init, b, ctx), b, ctx)
+        return ir.Func("strand_init", params, b.body())
+
+    def method(self, strand: A.StrandDecl, name: str) -> ir.Func:
+        m = strand.method(name)
+        b = ir.Builder(self.counter)
+        if m is None:
+            return ir.Func(name, (), ())
+        env = self.global_env()
+        env.update(self.state)
+        self.stmt(m.body, b, Ctx(env, {}))
+        return ir.Func(name, (), b.body())
+
+
+def _has_return(s: A.Stmt) -> bool:
+    match s:
+        case A.Return():
+            return True
+        case A.Block(stmts=ss):
+            return any(_has_return(x) for x in ss)
+        case A.If(then=t, other=o):
+            return _has_return(t) or (o is not None and _has_return(o))
+        case A.Foreach(body=bd):
+            return _has_return(bd)
+    return False
+
+
+def _always_returns(s: A.Stmt) -> bool:
+    match s:
+        case A.Return():
+            return True
+        case A.Block(stmts=ss):
+            return any(_always_returns(x) for x in ss)
+        case A.If(then=t, other=o):
+            return o is not None and _always_returns(t) and _always_returns(o)
+    return False
+
+
+def _names_used(node: object) -> set[str]:
+    """Every Var name occurring anywhere under node."""
+    out: set[str] = set()
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, A.Var):
+            out.add(n.name)
+        if isinstance(n, tuple):
+            stack.extend(n)
+        elif hasattr(n, "__dataclass_fields__"):
+            stack.extend(getattr(n, f) for f in n.__dataclass_fields__ if f not in ("span", "ty"))
+    return out
+
+
+def _type_text(t: A.TypeExpr) -> str:
+    if t.name in ("tensor",) and t.shape:
+        base = "tensor[" + ",".join(map(str, t.shape)) + "]"
+    elif t.name == "image":
+        base = f"image({t.dim})[{','.join(map(str, t.shape or ()))}]"
+    else:
+        base = t.name
+    if t.seq is not None:
+        base = _type_text(t.elem) + ("{%s}" % ("" if t.seq[1] is None else t.seq[1])) if t.elem else base
+    return base
+
+
+def _stem(path: str) -> str:
+    import os
+    return os.path.splitext(os.path.basename(path))[0] or "program"
+
+
+def translate(prog: A.Program) -> ir.Module:
+    return Translator(prog).module()
+
+
+_ = (replace, TensorTy)

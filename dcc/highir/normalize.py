@@ -1,0 +1,105 @@
+"""HighIR EIN fusion and normalization (phase `high-normalize`).
+
+Expects HighIR from `high`.  For every `ein` Let, in program order:
+
+* each field-valued argument defined by another `ein` Let is substituted
+  (beta reduction, dcc.ein.substitute) — always, so fields vanish into the
+  probes that use them;
+* a tensor argument defined by an `ein` Let in the same body and used only
+  here is substituted too (fusion without duplicating work or moving it into
+  a loop);
+* the fused operator is normalized (dcc.ein.normalize): probes are pushed
+  through arithmetic and derivatives onto the kernels.
+
+Then dead Lets are removed.  Guarantees: no EIN has a field parameter, every
+probe is `Probe(Conv(img, α, h, dx), x)`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import replace
+
+from dcc import ein as E
+from dcc import ir
+from dcc.diagnostics import InternalError
+from dcc.types import FieldTy
+
+
+def _count_uses(body: ir.Body, counts: Counter) -> None:
+    for s in ir.walk(body):
+        counts.update(ir.uses(s))
+
+
+class Fuser:
+    def __init__(self, func: ir.Func, stats: Counter):
+        self.uses: Counter = Counter()
+        _count_uses(func.body, self.uses)
+        self.defs: dict[ir.Temp, tuple[ir.Let, int]] = {}
+        self.stats = stats
+
+    def body(self, body: ir.Body, depth: int) -> ir.Body:
+        out: list[ir.Stmt] = []
+        for s in body:
+            match s:
+                case ir.Let(op="ein"):
+                    s = self.fuse(s, depth)
+                    self.defs[s.dst] = (s, depth)
+                case ir.Let():
+                    self.defs[s.dst] = (s, depth)
+                case ir.If():
+                    s = replace(s, then=self.body(s.then, depth + 1), other=self.body(s.other, depth + 1))
+                case ir.Loop():
+                    s = replace(s, body=self.body(s.body, depth + 1))
+            out.append(s)
+        return tuple(out)
+
+    def fuse(self, s: ir.Let, depth: int) -> ir.Let:
+        e: E.Ein = s.attr("ein")
+        args = list(s.args)
+        changed = True
+        while changed:
+            changed = False
+            for i, a in enumerate(args):
+                d = self.defs.get(a)
+                if d is None or d[0].op != "ein" or not self.substitutable(e, i, a, d, depth):
+                    continue
+                inner = d[0]
+                e = E.substitute(e, i, inner.attr("ein"))
+                args = args[:i] + list(inner.args) + args[i + 1:]
+                self.uses[a] -= 1
+                self.uses.update(inner.args)
+                self.stats["substitute"] += 1
+                changed = True
+                break
+        e = E.normalize(e)
+        for p in e.params:
+            if isinstance(p, E.FldParam):
+                raise InternalError("high-normalize: a field argument has no static definition")
+        attrs = tuple((k, v) for k, v in s.attrs if k != "ein")
+        return ir.Let(s.dst, "ein", tuple(args), (("ein", e),) + attrs)
+
+    def substitutable(self, e: E.Ein, i: int, a: ir.Temp, d: tuple[ir.Let, int], depth: int) -> bool:
+        p = e.params[i]
+        if isinstance(p, E.FldParam) or isinstance(a.ty, FieldTy):
+            return True
+        if not isinstance(p, E.TenParam) or not p.subst:
+            return False
+        return d[1] == depth and self.uses[a] == 1 and not _has_probe(d[0].attr("ein"))
+
+
+def _has_probe(e: E.Ein) -> bool:
+    from dcc.ein.traverse import walk
+    return any(isinstance(t, E.Probe) for t in walk(e.body))
+
+
+def normalize_module(mod: ir.Module) -> ir.Module:
+    stats: Counter = Counter()
+    funcs = []
+    for f in mod.funcs:
+        body = Fuser(f, stats).body(f.body, 0)
+        funcs.append(ir.Func(f.name, f.params, ir.eliminate_dead_code(body)))
+    out = mod.with_funcs(tuple(funcs), "high-normalize", mod.next_temp)
+    out.info.update(mod.info)
+    out.info["normalize_stats"] = stats
+    return out

@@ -1,0 +1,121 @@
+"""Hash-consing LowIR builder: value numbering over the structured dominator tree.
+
+Every pure scalar operation is looked up in a scoped table keyed by
+(op, args, attrs) before it is emitted, so an equal computation in the same
+body, or in a body that encloses it, is computed once.  Two-argument
+commutative operations are keyed with sorted arguments (exact in IEEE
+arithmetic).  Algebraic identities that EIN produces structurally are folded:
+x·1 = x, x + 0 = x, x·0 = 0 (EIN zeros come from δ and ε), −(−x) = x; integer
+operations on constants are folded exactly.  Real arithmetic on constants is
+not folded, so float results match what C computes at run time.
+"""
+
+from __future__ import annotations
+
+from collections import ChainMap
+
+from dcc import ir
+from dcc.types import BOOL, INT, REAL
+
+COMMUTATIVE = {"radd", "rmul", "iadd", "imul", "and", "or", "req", "rne", "ieq", "ine", "rmin", "rmax"}
+INT_FOLD = {
+    "iadd": lambda a, b: a + b, "isub": lambda a, b: a - b, "imul": lambda a, b: a * b,
+}
+
+
+class LowBuilder:
+    def __init__(self, counter: list[int], table: ChainMap | None = None,
+                 consts: dict | None = None):
+        self.counter = counter
+        self.stmts: list[ir.Stmt] = []
+        self.table: ChainMap = table if table is not None else ChainMap()
+        self.consts: dict = consts if consts is not None else {}
+
+    def nested(self) -> LowBuilder:
+        return LowBuilder(self.counter, self.table.new_child(), self.consts)
+
+    def temp(self, ty: object) -> ir.Temp:
+        self.counter[0] += 1
+        return ir.Temp(self.counter[0], ty)
+
+    def emit(self, s: ir.Stmt) -> None:
+        self.stmts.append(s)
+
+    def body(self) -> ir.Body:
+        return tuple(self.stmts)
+
+    # ------------------------------------------------------------ values
+
+    def const(self, ty: object, value: object) -> ir.Temp:
+        key = ("const", ty, value if not isinstance(value, float) or value == value else "nan")
+        if key in self.table:
+            return self.table[key]
+        t = self.temp(ty)
+        self.stmts.append(ir.Let(t, "const", (), (("value", value),)))
+        self.table[key] = t
+        self.consts[t] = value
+        return t
+
+    def real(self, v: float) -> ir.Temp:
+        return self.const(REAL, float(v))
+
+    def int(self, v: int) -> ir.Temp:
+        return self.const(INT, int(v))
+
+    def is_const(self, t: ir.Temp, v: object) -> bool:
+        c = self.consts.get(t)
+        return c is not None and type(c) is not bool and c == v
+
+    def op(self, ty: object, op: str, args: tuple[ir.Temp, ...], attrs: tuple = ()) -> ir.Temp:
+        folded = self.fold(op, args)
+        if folded is not None:
+            return folded
+        key_args = tuple(sorted(args, key=lambda t: t.id)) if op in COMMUTATIVE and len(args) == 2 else args
+        key = (op, key_args, attrs)
+        if key in self.table:
+            return self.table[key]
+        t = self.temp(ty)
+        self.stmts.append(ir.Let(t, op, tuple(args), tuple(attrs)))
+        self.table[key] = t
+        return t
+
+    def fold(self, op: str, args: tuple[ir.Temp, ...]) -> ir.Temp | None:
+        c = self.consts
+        match op, args:
+            case "rmul", (a, b):
+                if self.is_const(a, 0.0) or self.is_const(b, 0.0):
+                    return self.real(0.0)
+                if self.is_const(a, 1.0):
+                    return b
+                if self.is_const(b, 1.0):
+                    return a
+            case "radd", (a, b):
+                if self.is_const(a, 0.0):
+                    return b
+                if self.is_const(b, 0.0):
+                    return a
+            case "rsub", (a, b) if self.is_const(b, 0.0):
+                return a
+            case "rdiv", (a, b) if self.is_const(b, 1.0):
+                return a
+            case ("iadd" | "isub" | "imul"), (a, b) if a in c and b in c:
+                return self.int(INT_FOLD[op](c[a], c[b]))
+            case "int2real", (a,) if a in c:
+                return self.real(float(c[a]))
+        return None
+
+    # convenience
+    def add(self, a, b):
+        return self.op(REAL, "radd", (a, b))
+
+    def mul(self, a, b):
+        return self.op(REAL, "rmul", (a, b))
+
+    def sub(self, a, b):
+        return self.op(REAL, "rsub", (a, b))
+
+    def iadd(self, a, b):
+        return self.op(INT, "iadd", (a, b))
+
+    def and_(self, a, b):
+        return self.op(BOOL, "and", (a, b))

@@ -1,0 +1,408 @@
+"""MidIR -> LowIR (phase `low`): every tensor operation becomes scalar code.
+
+A MidIR value of shape σ becomes a `LV` (its shape and the row-major tuple of
+scalar LowIR temps).  EIN operators are unrolled over their output index
+space (sums fully unrolled, δ/ε as constants), the probe pieces of MidIR
+(w2i, floor, neighbourhood loads, kernel weights) become scalar loads and
+Horner polynomials, and tensor slots become one slot per component
+(`name#i`).  All pure operations go through the hash-consing LowBuilder, so
+shared subexpressions (the separable partial sums of F, ∇F and ∇⊗∇F at one
+position, repeated kernel weights) are computed once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+from itertools import product
+
+from dcc import ein as E
+from dcc import ir
+from dcc.diagnostics import InternalError
+from dcc.kernels import KERNELS
+from dcc.lowir.builder import LowBuilder
+from dcc.types import BOOL, INT, REAL, STRING, ImageTy, KernelTy, SeqTy, TensorTy
+
+
+@dataclass(frozen=True, slots=True)
+class LV:
+    shape: tuple[int, ...]
+    elems: tuple[ir.Temp, ...]
+
+    def at(self, idx: tuple[int, ...]) -> ir.Temp:
+        flat = 0
+        for i, n in zip(idx, self.shape):
+            flat = flat * n + i
+        return self.elems[flat]
+
+
+def shape_of(ty: object) -> tuple[int, ...]:
+    match ty:
+        case TensorTy(shape=s):
+            return s
+        case SeqTy(elem=e, n=n) if n is not None:
+            return (n,) + shape_of(e)
+        case _:
+            return ()
+
+
+def scalar_of(ty: object) -> object:
+    match ty:
+        case TensorTy():
+            return REAL
+        case SeqTy(elem=e):
+            return scalar_of(e)
+        case _:
+            return ty
+
+
+def component_slots(slot: ir.Slot) -> list[ir.Slot]:
+    shape = shape_of(slot.ty)
+    if not shape:
+        return [ir.Slot(slot.kind, slot.name, scalar_of(slot.ty))]
+    n = math.prod(shape)
+    return [ir.Slot(slot.kind, f"{slot.name}#{i}", scalar_of(slot.ty)) for i in range(n)]
+
+
+FN1 = {"sqrt": "rsqrt", "abs": "rabs", "sgn": "rsgn"}
+
+
+class Lowerer:
+    def __init__(self, counter: list[int]):
+        self.counter = counter
+
+    # ------------------------------------------------------------ bodies
+
+    def body(self, body: ir.Body, env: dict, lb: LowBuilder) -> None:
+        for s in body:
+            self.stmt(s, env, lb)
+
+    def stmt(self, s: ir.Stmt, env: dict, lb: LowBuilder) -> None:
+        match s:
+            case ir.Let(dst=d) if isinstance(d.ty, KernelTy):
+                return
+            case ir.Let():
+                env[s.dst] = self.let(s, env, lb)
+            case ir.GetSlot(dst=d, slot=slot):
+                temps = []
+                for cs in component_slots(slot):
+                    t = lb.temp(cs.ty)
+                    lb.emit(ir.GetSlot(t, cs))
+                    temps.append(t)
+                env[d] = LV(shape_of(slot.ty), tuple(temps))
+            case ir.SetSlot(slot=slot, value=v):
+                for cs, t in zip(component_slots(slot), env[v].elems):
+                    lb.emit(ir.SetSlot(cs, t))
+            case ir.If(cond=c, then=t, other=o, phis=phis):
+                bt, bo = lb.nested(), lb.nested()
+                et, eo = dict(env), dict(env)
+                self.body(t, et, bt)
+                self.body(o, eo, bo)
+                lphis = []
+                for p in phis:
+                    vt, vo = et[p.then], eo[p.other]
+                    dsts = tuple(lb.temp(x.ty) for x in vt.elems)
+                    lphis += [ir.Phi(dd, a, b) for dd, a, b in zip(dsts, vt.elems, vo.elems)]
+                    env[p.dst] = LV(vt.shape, dsts)
+                lb.emit(ir.If(env[c].elems[0], bt.body(), bo.body(), tuple(lphis)))
+            case ir.Loop(var=v, lo=lo, hi=hi, body=b):
+                bb = lb.nested()
+                iv = bb.temp(INT)
+                e2 = dict(env)
+                e2[v] = LV((), (iv,))
+                self.body(b, e2, bb)
+                lb.emit(ir.Loop(iv, env[lo].elems[0], env[hi].elems[0], bb.body()))
+            case ir.Exit():
+                lb.emit(s)
+            case ir.Return(values=vs):
+                lb.emit(ir.Return(tuple(t for v in vs for t in env[v].elems)))
+            case ir.Print(args=args):
+                lb.emit(ir.Print(tuple(t for a in args for t in self.print_items(env[a], lb))))
+            case _:
+                raise InternalError(f"low: unexpected statement {s}")
+
+    def print_items(self, v: LV, lb: LowBuilder) -> list[ir.Temp]:
+        """A tensor prints as [a,b,c] (nested for higher order)."""
+        if not v.shape:
+            return [v.elems[0]]
+        out: list[ir.Temp] = []
+
+        def rec(shape: tuple[int, ...], elems: tuple) -> None:
+            out.append(lb.const(STRING, "["))
+            step = len(elems) // shape[0]
+            for i in range(shape[0]):
+                if i:
+                    out.append(lb.const(STRING, ","))
+                part = elems[i * step:(i + 1) * step]
+                if len(shape) > 1:
+                    rec(shape[1:], part)
+                else:
+                    out.append(part[0])
+            out.append(lb.const(STRING, "]"))
+        rec(v.shape, v.elems)
+        return out
+
+    # ------------------------------------------------------------ operations
+
+    def let(self, s: ir.Let, env: dict, lb: LowBuilder) -> LV:
+        args = [env[a] for a in s.args]
+        sc = [a.elems[0] if a.elems else None for a in args]
+        ty = s.dst.ty
+        match s.op:
+            case "const":
+                return LV((), (lb.const(scalar_of(ty), s.attr("value")),))
+            case "copy":
+                return args[0]
+            case "ein":
+                return self.ein(s.attr("ein"), args, lb)
+            case "cons" | "seq_cons":
+                shape = (len(args),) + args[0].shape
+                return LV(shape, tuple(t for a in args for t in a.elems))
+            case "seq_index":
+                idx = lb.consts.get(sc[1])
+                if idx is None:
+                    raise InternalError("low: dynamic sequence index")
+                a = args[0]
+                step = len(a.elems) // a.shape[0]
+                return LV(a.shape[1:], a.elems[idx * step:(idx + 1) * step])
+            case "evals" | "evecs":
+                return self.eigen(s.op, args[0], lb)
+            case "fn1":
+                fn = s.attr("fn")
+                return LV((), (lb.op(REAL, FN1.get(fn, "rfn"), (sc[0],), () if fn in FN1 else (("fn", fn),)),))
+            case "fn2":
+                fn = s.attr("fn")
+                op = {"min": "rmin", "max": "rmax"}.get(fn, "rfn2")
+                return LV((), (lb.op(REAL, op, tuple(sc), () if op != "rfn2" else (("fn", fn),)),))
+            case "pow":
+                return LV((), (lb.op(REAL, "rfn2", tuple(sc), (("fn", "pow"),)),))
+            case "w2i":
+                return self.w2i(args[0], args[1], lb)
+            case "floor_ivec":
+                return LV(args[0].shape or (1,), tuple(lb.op(INT, "ifloor", (t,)) for t in args[0].elems))
+            case "frac":
+                return LV(args[0].shape, tuple(lb.sub(x, lb.op(REAL, "int2real", (n,)))
+                                               for x, n in zip(args[0].elems, args[1].elems)))
+            case "load_nbhd":
+                return self.load_nbhd(s, args[0], args[1], lb)
+            case "kernel_weights":
+                return self.kernel_weights(s, args[1], lb)
+            case "inside_idx":
+                return LV((), (self.inside_idx(args[0], args[1], int(s.attr("s")), lb),))
+            case "probe_ok":
+                return LV((), (self.probe_ok(args[0], args[1], int(s.attr("s")), lb),))
+            case "nan_unless":
+                nan = lb.real(float("nan"))
+                return LV(args[1].shape, tuple(lb.op(REAL, "select", (sc[0], t, nan)) for t in args[1].elems))
+            case "w2i_transpose":
+                img = sc[0]
+                d = img.ty.dim
+                return LV((d, d) if d > 1 else (), tuple(
+                    lb.op(REAL, "img_M", (img,), (("i", j), ("j", i))) for i in range(d) for j in range(d)))
+            case "load_image":
+                raise InternalError("low: image loading in strand code")
+            case _:
+                return LV((), (lb.op(scalar_of(ty), s.op, tuple(sc), s.attrs),))
+
+    # ------------------------------------------------------------ EIN
+
+    def ein(self, e: E.Ein, args: list[LV], lb: LowBuilder) -> LV:
+        out = []
+        for idx in product(*(range(n) for n in e.index)):
+            env = dict(enumerate(idx))
+            out.append(self.term(e.body, env, args, lb))
+        return LV(tuple(e.index), tuple(out))
+
+    def term(self, t: E.Term, env: dict[int, int], args: list[LV], lb: LowBuilder) -> ir.Temp:
+        def ix(i) -> int:
+            return env[i.i] if isinstance(i, E.V) else i.k
+
+        rec = lambda x: self.term(x, env, args, lb)  # noqa: E731
+        match t:
+            case E.Const(value=v):
+                return lb.real(float(v))
+            case E.Tensor(p=p, alpha=alpha):
+                return args[p].at(tuple(ix(i) for i in alpha))
+            case E.Delta(i=i, j=j):
+                return lb.real(1.0 if ix(i) == ix(j) else 0.0)
+            case E.Epsilon(i=i, j=j, k=k):
+                return lb.real(_perm_sign((ix(i), ix(j), ix(k))))
+            case E.Eps2(i=i, j=j):
+                a, b = ix(i), ix(j)
+                return lb.real(0.0 if a == b else (1.0 if (a, b) == (0, 1) else -1.0))
+            case E.Sum(binds=binds, e=body):
+                acc = None
+                for vals in product(*(range(lo, hi + 1) for _, lo, hi in binds)):
+                    env2 = dict(env)
+                    env2.update({v: x for (v, _, _), x in zip(binds, vals)})
+                    val = self.term(body, env2, args, lb)
+                    acc = val if acc is None else lb.add(acc, val)
+                return acc if acc is not None else lb.real(0.0)
+            case E.Add(terms=ts):
+                acc = rec(ts[0])
+                for x in ts[1:]:
+                    acc = lb.add(acc, rec(x))
+                return acc
+            case E.Prod(terms=ts):
+                acc = rec(ts[0])
+                for x in ts[1:]:
+                    acc = lb.mul(acc, rec(x))
+                return acc
+            case E.Neg(e=x):
+                v = rec(x)
+                return lb.real(0.0) if lb.is_const(v, 0.0) else lb.op(REAL, "rneg", (v,))
+            case E.Sub(a=a, b=b):
+                return lb.sub(rec(a), rec(b))
+            case E.Div(a=a, b=b):
+                return lb.op(REAL, "rdiv", (rec(a), rec(b)))
+            case E.Op1(fn=fn, e=x):
+                v = rec(x)
+                return lb.op(REAL, FN1.get(fn, "rfn"), (v,), () if fn in FN1 else (("fn", fn),))
+            case E.PowInt(e=x, n=n):
+                return self.pow_int(rec(x), n, lb)
+            case E.Clamp(lo=lo, hi=hi, x=x):
+                return lb.op(REAL, "rclamp", (rec(lo), rec(hi), rec(x)))
+            case _:
+                raise InternalError(f"low: EIN term {type(t).__name__} survived to LowIR")
+
+    def pow_int(self, x: ir.Temp, n: int, lb: LowBuilder) -> ir.Temp:
+        """x^n by repeated squaring; x^-n = 1/x^n."""
+        if n == 0:
+            return lb.real(1.0)
+        if n < 0:
+            return lb.op(REAL, "rdiv", (lb.real(1.0), self.pow_int(x, -n, lb)))
+        result, base = None, x
+        while n:
+            if n & 1:
+                result = base if result is None else lb.mul(result, base)
+            n >>= 1
+            if n:
+                base = lb.mul(base, base)
+        return result
+
+    # ------------------------------------------------------------ probes
+
+    def w2i(self, img: LV, x: LV, lb: LowBuilder) -> LV:
+        im = img.elems[0]
+        d = im.ty.dim
+        out = []
+        for a in range(d):
+            acc = lb.op(REAL, "img_t", (im,), (("i", a),))
+            for b in range(d):
+                acc = lb.add(acc, lb.mul(lb.op(REAL, "img_M", (im,), (("i", a), ("j", b))), x.elems[b]))
+            out.append(acc)
+        return LV((d,) if d > 1 else (), tuple(out))
+
+    def load_nbhd(self, s: ir.Let, img: LV, n: LV, lb: LowBuilder) -> LV:
+        im = img.elems[0]
+        ity: ImageTy = im.ty
+        d, sup, ctl = ity.dim, int(s.attr("s")), str(s.attr("ctl"))
+        shape = ity.shape
+        ncomp = math.prod(shape)
+        idx = []
+        for a in range(d):
+            row = []
+            for o in range(1 - sup, sup + 1):
+                i = lb.iadd(n.elems[a], lb.int(o))
+                if ctl != "none":
+                    i = lb.op(INT, "ictl", (im, i), (("ctl", ctl), ("axis", a)))
+                row.append(i)
+            idx.append(row)
+        zero = lb.int(0)
+        elems = []
+        for c in range(ncomp):
+            for lanes in product(range(2 * sup), repeat=d):
+                # lanes are (i0, i1, i2) with i0 (x) fastest in memory but first in the index
+                coords = [idx[a][lanes[a]] for a in range(d)] + [zero] * (3 - d)
+                elems.append(lb.op(REAL, "img_load", (im, *coords), (("comp", c),)))
+        return LV(shape + (2 * sup,) * d, tuple(elems))
+
+    def kernel_weights(self, s: ir.Let, f: LV, lb: LowBuilder) -> LV:
+        kern = KERNELS[self.kernel_of[s.args[0]]]
+        axis, order = int(s.attr("axis")), int(s.attr("order"))
+        fa = f.elems[axis]
+        sup = kern.support
+        out = []
+        for lane in range(2 * sup):
+            o = lane + 1 - sup
+            coeffs = _recenter(kern.coeffs(order)[2 * sup - 1 - lane], -o)
+            out.append(self.horner(coeffs, fa, lb))
+        return LV((2 * sup,), tuple(out))
+
+    def horner(self, coeffs: list[Fraction], x: ir.Temp, lb: LowBuilder) -> ir.Temp:
+        while len(coeffs) > 1 and coeffs[-1] == 0:
+            coeffs = coeffs[:-1]
+        acc = lb.real(float(coeffs[-1]))
+        for c in reversed(coeffs[:-1]):
+            acc = lb.mul(acc, x)
+            if c != 0:
+                acc = lb.add(acc, lb.real(float(c)))
+        return acc
+
+    def inside_idx(self, img: LV, xi: LV, s: int, lb: LowBuilder) -> ir.Temp:
+        """(s−1) < xi_a < size_a − s on every axis (reference §2 `inside`)."""
+        im = img.elems[0]
+        acc = None
+        for a, x in enumerate(xi.elems):
+            size = lb.op(INT, "img_size", (im,), (("axis", a),))
+            hi = lb.op(REAL, "int2real", (lb.op(INT, "isub", (size, lb.int(s))),))
+            t = lb.and_(lb.op(BOOL, "rlt", (lb.real(s - 1), x)), lb.op(BOOL, "rlt", (x, hi)))
+            acc = t if acc is None else lb.and_(acc, t)
+        return acc
+
+    def probe_ok(self, img: LV, n: LV, s: int, lb: LowBuilder) -> ir.Temp:
+        """Every voxel n+1−s .. n+s of the support lies in the image."""
+        im = img.elems[0]
+        acc = None
+        for a, na in enumerate(n.elems):
+            size = lb.op(INT, "img_size", (im,), (("axis", a),))
+            lo = lb.op(BOOL, "ige", (lb.iadd(na, lb.int(1 - s)), lb.int(0)))
+            hi = lb.op(BOOL, "ilt", (lb.iadd(na, lb.int(s)), size))
+            t = lb.and_(lo, hi)
+            acc = t if acc is None else lb.and_(acc, t)
+        return acc
+
+    def eigen(self, op: str, m: LV, lb: LowBuilder) -> LV:
+        d = m.shape[0]
+        arr = lb.op(("rarray", d * d), "pack", m.elems)
+        res = lb.op(("rarray", d + d * d), f"eigen{d}", (arr,))
+        if op == "evals":
+            return LV((d,), tuple(lb.op(REAL, "aget", (res,), (("i", i),)) for i in range(d)))
+        return LV((d, d), tuple(lb.op(REAL, "aget", (res,), (("i", d + i),)) for i in range(d * d)))
+
+
+def _perm_sign(p: tuple[int, int, int]) -> float:
+    if len(set(p)) < 3:
+        return 0.0
+    return 1.0 if p in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
+
+
+def _recenter(coeffs: tuple[Fraction, ...], shift: int) -> list[Fraction]:
+    """Coefficients of q(f) = p(f + shift) from those of p (increasing powers)."""
+    out = [Fraction(0)] * len(coeffs)
+    for m, c in enumerate(coeffs):
+        for j in range(m + 1):
+            out[j] += c * math.comb(m, j) * Fraction(shift) ** (m - j)
+    return out
+
+
+def lower(mod: ir.Module) -> ir.Module:
+    counter = [mod.next_temp]
+    lw = Lowerer(counter)
+    lw.kernel_of = {}
+    funcs = []
+    for f in mod.funcs:
+        for s in ir.walk(f.body):
+            if isinstance(s, ir.Let) and s.op == "kernel":
+                lw.kernel_of[s.dst] = s.attr("name")
+        lb = LowBuilder(counter)
+        env: dict = {}
+        params = []
+        for p in f.params:
+            t = lb.temp(scalar_of(p.ty))
+            params.append(t)
+            env[p] = LV((), (t,))
+        lw.body(f.body, env, lb)
+        funcs.append(ir.Func(f.name, tuple(params), lb.body()))
+    return mod.with_funcs(tuple(funcs), "low", counter[0])

@@ -1,0 +1,18 @@
+"""Compiler options: one frozen value passed down the phases (never globals)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Options:
+    source: str
+    output: str | None = None
+    check_only: bool = False
+    print_ir: str | None = None      # 'text', 'unicode' or 'latex'
+    ir_stage: str = "high"           # 'high', 'mid' or 'low'
+    emit_c: str | None = None
+    double: bool = False
+    use_cache: bool = True
+    timings: bool = False

@@ -1,0 +1,69 @@
+"""Parse Diderot source text into the surface AST (dcc.ast.Program).
+
+    parse(text, path) -> Program      syntax errors raise CompileError
+    parse_file(path)  -> Program
+
+The Lark LALR parser is built once per process from grammar/diderot.lark
+(the table is cached by Lark between processes) and runs the AST builder
+inline, so no parse tree is materialised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from lark import Lark
+from lark.exceptions import UnexpectedInput
+
+from dcc import ast as A
+from dcc.diagnostics import CompileError, Source
+from dcc.parser.build import AstBuilder
+from dcc.parser.errors import syntax_error
+
+__all__ = ["parse", "parse_file", "grammar_path"]
+
+_ROOT = Path(__file__).resolve().parents[2]
+_parser: Lark | None = None
+_terminals: dict[str, str] = {}
+
+
+def grammar_path() -> Path:
+    """grammar/diderot.lark at the repository top (or shipped inside the package)."""
+    for p in (_ROOT / "grammar" / "diderot.lark", Path(__file__).resolve().parents[1] / "grammar"
+              / "diderot.lark"):
+        if p.exists():
+            return p
+    raise FileNotFoundError("grammar/diderot.lark not found")
+
+
+def _get_parser() -> Lark:
+    global _parser
+    if _parser is None:
+        _parser = Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr",
+                       lexer="contextual", keep_all_tokens=True, transformer=AstBuilder(),
+                       cache=True, maybe_placeholders=False)
+        for t in _parser.terminals:
+            if t.pattern.type == "str":
+                _terminals[t.name] = t.pattern.value
+    return _parser
+
+
+def parse(text: str, path: str = "<input>") -> A.Program:
+    """The surface AST of `text`; a CompileError (carrying `.source`) on a syntax error."""
+    parser = _get_parser()
+    try:
+        prog = parser.parse(text)
+    except UnexpectedInput as e:
+        err = syntax_error(e, text, _terminals)
+        err.source = Source(path, text)  # type: ignore[attr-defined]
+        raise err from None
+    except CompileError as err:
+        err.source = Source(path, text)  # type: ignore[attr-defined]
+        raise
+    return replace(prog, path=path)
+
+
+def parse_file(path: str | Path) -> A.Program:
+    p = Path(path)
+    return parse(p.read_text(encoding="utf-8"), str(path))

@@ -1,0 +1,205 @@
+"""Turn Lark's parse failures into one-line diagnostics a person can act on.
+
+Lark reports the offending token and the set of terminal names the LALR
+table would have accepted.  We name the token as written ("found 'update'"),
+collapse the accepted set into categories ("an expression", "a type", "a
+statement") and drop binary operators when something more useful (';', ')')
+is also acceptable.  The value stack of the interrupted parse tells what
+construct was just finished ("after declaration").
+"""
+
+from __future__ import annotations
+
+from lark import Token
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+
+from dcc import ast as A
+from dcc.diagnostics import CompileError, Diagnostic, Span
+from dcc.parser.build import Items, Marker
+
+_FRIENDLY = {
+    "NAME": "identifier", "INT": "integer", "REAL": "real number", "STRING": "string",
+    "DIFF_OP": "'∇'", "VERSION": "'#version'", "ASSIGN_OP": "'='", "CMP_OP": "comparison",
+    "ADD_OP": "'+'", "MUL_OP": "'*'", "PREFIX_OP": "'-'", "OUTPUT": "'output'", "PI": "'π'",
+    "INF": "'∞'", "$END": "end of input",
+}
+_EXPR_START = {"NAME", "INT", "REAL", "STRING", "LPAR", "LSQB", "LBRACE", "VBAR", "PREFIX_OP",
+               "TRUE", "FALSE", "PI", "INF", "NAN", "IDENTITY", "ZEROS", "REAL", "IMAGE", "LOAD",
+               "LOAD_IMAGE", "LOAD_SEQUENCE", "DIFF_OP"}
+_TYPE_START = {"TENSOR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4", "BOOL", "INT", "STRING",
+               "FIELD", "IMAGE", "KERNEL"}
+_STMT_START = {"IF", "FOREACH", "RETURN", "PRINT", "NEW", "DIE", "CONTINUE"}
+_OPERATORS = {"CMP_OP", "ADD_OP", "MUL_OP", "CIRCUMFLEX", "OROR", "AMPAMP", "IF", "LPAR", "LSQB",
+              "DOT", "LBRACE", "__ANON_0"}
+
+
+def _describe_expected(names: set[str], terminals: dict[str, str]) -> str:
+    names = set(names)
+    words: list[str] = []
+    if {"IF", "FOREACH", "RETURN"} <= names:
+        words.append("a statement")
+        names -= _STMT_START | _TYPE_START | _EXPR_START | {"STABILIZE", "NAME"}
+    if len(names & _TYPE_START) >= 4:
+        words.append("a type")
+        names -= _TYPE_START
+    if {"NAME", "INT", "LPAR"} <= names:
+        words.append("an expression")
+        names -= _EXPR_START
+    rest = names - _OPERATORS
+    if rest or words:
+        names = rest
+    for n in sorted(names, key=_order):
+        words.append(_show_terminal(n, terminals))
+    words = list(dict.fromkeys(words))
+    if not words:
+        return "something else"
+    if len(words) > 6:
+        words = words[:6] + ["..."]
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
+
+
+def _order(name: str) -> tuple[int, str]:
+    first = ["SEMICOLON", "RPAR", "RSQB", "RBRACE", "COMMA", "EQUAL", "VBAR"]
+    return (first.index(name) if name in first else len(first), name)
+
+
+def _show_terminal(name: str, terminals: dict[str, str]) -> str:
+    if name in _FRIENDLY:
+        return _FRIENDLY[name]
+    lit = terminals.get(name)
+    return f"'{lit}'" if lit is not None else name.lower()
+
+
+def _show_token(tok: Token) -> str:
+    if tok.type == "$END":
+        return "end of input"
+    if tok.type == "NAME":
+        return f"identifier '{tok.value}'"
+    if tok.type in ("INT", "REAL"):
+        return f"number '{tok.value}'"
+    if tok.type == "STRING":
+        return f"string {tok.value}"
+    return f"'{tok.value}'"
+
+
+def _context(stack: list) -> str:
+    """What the parser had just read, from the top of its value stack."""
+    vals = [v for v in stack if not isinstance(v, Marker)]
+    kws = [v.value for v in vals if isinstance(v, Token)]
+
+    def last_kw(*words: str) -> str | None:
+        for v in reversed(vals):
+            if isinstance(v, Token) and v.value in words:
+                return v.value
+            if isinstance(v, (A.Block, A.FuncDecl, A.StrandDecl, A.GlobalDecl, A.InputDecl)):
+                return None
+        return None
+
+    if not vals:
+        return ""
+    top = vals[-1]
+    if isinstance(top, (A.Stabilize, A.Die, A.Continue)):
+        return ""
+    kw = last_kw("return", "print", "new", "input", "function", "initially", "die", "stabilize",
+                 "continue", "create_array", "create_collection", "const")
+    if kw in ("die", "stabilize", "continue"):
+        return f" after '{kw}'"
+    if kw == "return":
+        return " after return statement"
+    if kw in ("print", "new"):
+        return f" after '{kw}' statement"
+    if kw in ("input", "const"):
+        return f" after {kw} declaration"
+    if kw == "function":
+        return " after function definition"
+    if kw in ("initially", "create_array", "create_collection"):
+        return f" after '{kw}'"
+    # declarations and assignments: [... TypeExpr NAME '=' Expr] / [... NAME op Expr]
+    for i in range(len(vals) - 1, 0, -1):
+        v = vals[i]
+        if isinstance(v, Token) and v.type == "NAME" and isinstance(vals[i - 1], A.TypeExpr):
+            return " after declaration"
+        if isinstance(v, Token) and v.type == "ASSIGN_OP":
+            return " after assignment"
+        if isinstance(v, (A.Block, A.Stmt.__args__, Items)) or (isinstance(v, Token)
+                                                                and v.value in ("{", "}", ";")):
+            break
+    del kws
+    return ""
+
+
+def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> CompileError:
+    """A CompileError for Lark exception `e` raised while parsing `text`."""
+    comment = _unterminated_comment(text)
+    if isinstance(e, UnexpectedCharacters):
+        if comment is not None and comment <= _offset(text, e.line, e.column):
+            return _at_offset(text, comment, 2, "unterminated comment (missing '*/')")
+        ch = text[e.pos_in_stream] if e.pos_in_stream < len(text) else ""
+        span = Span.point(e.line, e.column)
+        if ch == '"':
+            return CompileError(Diagnostic(span, "unterminated string literal", "error", "E001"))
+        hint = ""
+        if ch == "@":
+            hint = " ('@' is not a Diderot operator here: use ⊛, ⊗ or •)"
+        return CompileError(Diagnostic(span, f"unexpected character '{ch}'{hint}", "error", "E001"))
+    assert isinstance(e, UnexpectedToken)
+    tok = e.token
+    if comment is not None and (tok.type == "$END" or comment <= _offset(text, tok.line, tok.column)):
+        return _at_offset(text, comment, 2, "unterminated comment (missing '*/')")
+    stack = []
+    ip = getattr(e, "interactive_parser", None)
+    if ip is not None:
+        stack = list(ip.parser_state.value_stack)
+    expected = _describe_expected(set(e.expected or e.accepts or ()), terminals)
+    ctx = _context(stack)
+    if tok.type == "$END":
+        span = _end_span(text)
+        return CompileError(Diagnostic(span, f"unexpected end of input: expected {expected}{ctx}",
+                                       "error", "E002"))
+    span = Span(tok.line, tok.column, tok.end_line or tok.line,
+                tok.end_column or tok.column + max(1, len(tok.value)))
+    msg = f"expected {expected}{ctx}, found {_show_token(tok)}"
+    return CompileError(Diagnostic(span, msg, "error", "E002"))
+
+
+def _offset(text: str, line: int, col: int) -> int:
+    pos = 0
+    for _ in range(line - 1):
+        pos = text.index("\n", pos) + 1
+    return pos + col - 1
+
+
+def _at_offset(text: str, off: int, width: int, msg: str) -> CompileError:
+    line = text.count("\n", 0, off) + 1
+    col = off - (text.rfind("\n", 0, off) + 1) + 1
+    return CompileError(Diagnostic(Span(line, col, line, col + width), msg, "error", "E001"))
+
+
+def _end_span(text: str) -> Span:
+    stripped = text.rstrip()
+    line = stripped.count("\n") + 1
+    col = len(stripped) - (stripped.rfind("\n") + 1) + 1
+    return Span(line, col, line, col + 1)
+
+
+def _unterminated_comment(text: str) -> int | None:
+    """Offset of a `/*` that has no closing `*/` (outside strings and // comments)."""
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == '"':
+            j = i + 1
+            while j < n and text[j] not in '"\n':
+                j += 2 if text[j] == "\\" else 1
+            i = j + 1
+        elif text.startswith("//", i):
+            j = text.find("\n", i)
+            i = n if j < 0 else j + 1
+        elif text.startswith("/*", i):
+            j = text.find("*/", i + 2)
+            if j < 0:
+                return i
+            i = j + 2
+        else:
+            i += 1
+    return None

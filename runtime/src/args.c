@@ -1,0 +1,379 @@
+/* args.c - the command line of generated executables (reference-semantics 5.8).
+ *
+ * Follows the hest conventions of the original Diderot executables:
+ *   -<input> V...          one option per program input, taking `count` words
+ *   -o,--output FILE       with one output; -o-<name>,--output-<name> with several
+ *   -l,--limit N  -n,--nworkers N  -v,--verbose  -t,--timing  -print FILE  -h,--help
+ * Inputs also answer to --<input>.  A single-dash word names an input before
+ * a run option, a double-dash word a run option's long name before an
+ * input, so programs with an input called `n` or `l` keep working.  Values
+ * are collected from the following words until `count` are read or a word
+ * is itself an option; a negative number is not an option.
+ */
+#include "dcc/runtime.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef enum { OPT_NONE, OPT_INPUT, OPT_OUTPUT, OPT_HELP, OPT_LIMIT, OPT_NWORKERS,
+               OPT_VERBOSE, OPT_TIMING, OPT_PRINT } opt_kind;
+
+/* Run options: short (single-dash) name, long name, value placeholder, help. */
+static const struct { opt_kind kind; const char *shrt, *lng, *meta, *help; } run_opts[] = {
+  {OPT_LIMIT, "l", "limit", "N", "superstep limit, 0 = unlimited"},
+  {OPT_NWORKERS, "n", "nworkers", "N", "number of worker threads, 0 = number of cores"},
+  {OPT_VERBOSE, "v", "verbose", NULL, "print progress messages"},
+  {OPT_TIMING, "t", "timing", NULL, "print the execution time as usr=<seconds>"},
+  {OPT_PRINT, "print", "print", "FILE", "send print output to FILE instead of stdout"},
+  {OPT_HELP, "h", "help", NULL, "print this usage message and exit"},
+};
+#define NRUN ((int)(sizeof run_opts / sizeof run_opts[0]))
+
+typedef struct {
+  const char *prog;
+  dcc_arg *inputs;
+  int ninputs;
+  dcc_output_arg *outputs;
+  int noutputs;
+  dcc_run_opts *opts;
+  int argc;
+  char **argv;
+} parser;
+
+typedef struct {
+  opt_kind kind;
+  int index;   /* input or output index */
+} option;
+
+#ifdef __GNUC__
+__attribute__((format(printf, 2, 3)))
+#endif
+static int fail(const parser *P, const char *fmt, ...)
+{
+  va_list ap;
+  fprintf(stderr, "%s: ", P->prog);
+  va_start(ap, fmt);
+  vfprintf(stderr, fmt, ap);
+  va_end(ap);
+  fputc('\n', stderr);
+  return -1;
+}
+
+/* ---- recognizing options ---- */
+
+static option find_input(const parser *P, const char *name)
+{
+  for (int i = 0; i < P->ninputs; i++)
+    if (strcmp(name, P->inputs[i].name) == 0)
+      return (option){OPT_INPUT, i};
+  return (option){OPT_NONE, 0};
+}
+
+/* -o/--output with one output; -o-NAME/--output-NAME with several. */
+static option find_output(const parser *P, const char *name, int dashes)
+{
+  const char *base = dashes == 1 ? "o" : "output";
+  size_t n = strlen(base);
+  if (strncmp(name, base, n) != 0)
+    return (option){OPT_NONE, 0};
+  if (P->noutputs == 1 && name[n] == '\0')
+    return (option){OPT_OUTPUT, 0};
+  for (int i = 0; P->noutputs > 1 && i < P->noutputs; i++)
+    if (name[n] == '-' && strcmp(name + n + 1, P->outputs[i].name) == 0)
+      return (option){OPT_OUTPUT, i};
+  return (option){OPT_NONE, 0};
+}
+
+static option find_run_opt(const char *name, int dashes)
+{
+  for (int i = 0; i < NRUN; i++)
+    if (strcmp(name, run_opts[i].lng) == 0 || (dashes == 1 && strcmp(name, run_opts[i].shrt) == 0))
+      return (option){run_opts[i].kind, 0};
+  return (option){OPT_NONE, 0};
+}
+
+static option find_option(const parser *P, const char *word)
+{
+  option none = {OPT_NONE, 0};
+  if (word[0] != '-')
+    return none;
+  int dashes = word[1] == '-' ? 2 : 1;
+  const char *name = word + dashes;
+  if (!*name)
+    return none;
+  option o = dashes == 1 ? find_input(P, name) : find_run_opt(name, 2);
+  if (o.kind == OPT_NONE)
+    o = dashes == 1 ? find_run_opt(name, 1) : find_input(P, name);
+  if (o.kind == OPT_NONE)
+    o = find_output(P, name, dashes);
+  return o;
+}
+
+/* ---- values ---- */
+
+static int parse_bool(const char *s, int32_t *out)
+{
+  static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
+  for (int i = 0; i < 4; i++) {
+    if (strcmp(s, yes[i]) == 0)
+      return *out = 1, 0;
+    if (strcmp(s, no[i]) == 0)
+      return *out = 0, 0;
+  }
+  return -1;
+}
+
+static int parse_int(const char *s, long long lo, long long hi, long long *out)
+{
+  char *end;
+  errno = 0;
+  long long v = strtoll(s, &end, 10);
+  if (end == s || *end || errno == ERANGE || v < lo || v > hi)
+    return -1;
+  *out = v;
+  return 0;
+}
+
+static int parse_real(const char *s, dcc_real *out)
+{
+  char *end;
+  errno = 0;
+  double v = strtod(s, &end);
+  if (end == s || *end || (errno == ERANGE && isinf(v)) || (isinf((dcc_real)v) && !isinf(v)))
+    return -1;
+  *out = (dcc_real)v;
+  return 0;
+}
+
+static const char *kind_name(dcc_arg_kind k)
+{
+  static const char *const names[] = {"bool", "int", "real", "string", "file name"};
+  return names[k];
+}
+
+/* Stores word as value k of input a. */
+static int store_value(dcc_arg *a, int k, const char *word)
+{
+  long long v;
+  switch (a->kind) {
+  case DCC_ARG_BOOL:
+    return parse_bool(word, (int32_t *)a->dest + k);
+  case DCC_ARG_INT:
+    if (parse_int(word, sizeof(dcc_int) == 8 ? INT64_MIN : INT32_MIN,
+                  sizeof(dcc_int) == 8 ? INT64_MAX : INT32_MAX, &v))
+      return -1;
+    ((dcc_int *)a->dest)[k] = (dcc_int)v;
+    return 0;
+  case DCC_ARG_REAL:
+    return parse_real(word, (dcc_real *)a->dest + k);
+  case DCC_ARG_STRING:
+  case DCC_ARG_FILE:
+    ((const char **)a->dest)[k] = word;
+    return 0;
+  }
+  return -1;
+}
+
+/* Number of value words available after argv[i] (at most want). */
+static int count_values(const parser *P, int i, int want)
+{
+  int n = 0;
+  while (n < want && i + 1 + n < P->argc && find_option(P, P->argv[i + 1 + n]).kind == OPT_NONE)
+    n++;
+  return n;
+}
+
+/* Takes the value words of the option at argv[*i]; advances *i past them. */
+static int take_values(const parser *P, int *i, int want, const char **vals)
+{
+  int n = count_values(P, *i, want);
+  if (n < want)
+    return fail(P, "option %s expects %d value%s, got %d", P->argv[*i], want, want == 1 ? "" : "s", n);
+  for (int k = 0; k < n; k++)
+    vals[k] = P->argv[*i + 1 + k];
+  *i += n;
+  return 0;
+}
+
+static int set_input(const parser *P, int *i, dcc_arg *a)
+{
+  const char *opt = P->argv[*i];
+  int want = a->count > 0 ? a->count : 1;
+  if (count_values(P, *i, want) < want)
+    return take_values(P, i, want, NULL);
+  for (int k = 0; k < want; k++) {
+    const char *word = P->argv[*i + 1 + k];
+    if (store_value(a, k, word))
+      return fail(P, "bad value '%s' for %s (expected %s)", word, opt, kind_name(a->kind));
+  }
+  *i += want;
+  a->is_set = 1;
+  return 0;
+}
+
+static int set_run_opt(const parser *P, int *i, opt_kind kind)
+{
+  const char *opt = P->argv[*i], *val;
+  long long v;
+  switch (kind) {
+  case OPT_VERBOSE: P->opts->verbose = 1; return 0;
+  case OPT_TIMING: P->opts->timing = 1; return 0;
+  default: break;
+  }
+  if (take_values(P, i, 1, &val))
+    return -1;
+  if (kind == OPT_PRINT) {
+    P->opts->print_file = val;
+  } else if (kind == OPT_LIMIT) {
+    if (parse_int(val, 0, UINT32_MAX, &v))
+      return fail(P, "bad value '%s' for %s (expected a step count >= 0)", val, opt);
+    P->opts->limit = (uint32_t)v;
+  } else if (kind == OPT_NWORKERS) {
+    if (parse_int(val, 0, 1 << 20, &v))
+      return fail(P, "bad value '%s' for %s (expected a worker count >= 0)", val, opt);
+    P->opts->nworkers = (int)v;
+  }
+  return 0;
+}
+
+/* ---- usage ---- */
+
+static void print_values(FILE *f, const dcc_arg *a)
+{
+  for (int k = 0; k < (a->count > 0 ? a->count : 1); k++) {
+    if (k > 0)
+      fputc(' ', f);
+    switch (a->kind) {
+    case DCC_ARG_BOOL: dcc_print_bool(f, ((const int32_t *)a->dest)[k]); break;
+    case DCC_ARG_INT: dcc_print_int(f, ((const dcc_int *)a->dest)[k]); break;
+    case DCC_ARG_REAL: dcc_print_real(f, ((const dcc_real *)a->dest)[k]); break;
+    case DCC_ARG_STRING:
+    case DCC_ARG_FILE: {
+      const char *s = ((const char *const *)a->dest)[k];
+      fprintf(f, "\"%s\"", s ? s : "");
+      break;
+    }
+    }
+  }
+}
+
+static void print_row(FILE *f, const char *flag, const char *help)
+{
+  int w = fprintf(f, "  %s", flag);
+  fprintf(f, "%*s%s", w < 30 ? 30 - w : 1, "", help ? help : "");
+}
+
+static void usage(const parser *P, const char *summary)
+{
+  char flag[256];
+  printf("usage: %s [options]\n", P->prog);
+  if (summary && *summary)
+    printf("\n%s\n", summary);
+  if (P->ninputs > 0)
+    printf("\nInputs:\n");
+  for (int i = 0; i < P->ninputs; i++) {
+    const dcc_arg *a = &P->inputs[i];
+    snprintf(flag, sizeof flag, "-%s <%s>", a->name, a->type ? a->type : kind_name(a->kind));
+    print_row(stdout, flag, a->help);
+    fputs(a->help && *a->help ? " " : "", stdout);
+    if (a->has_default) {
+      printf("(default: ");
+      print_values(stdout, a);
+      printf(")\n");
+    } else {
+      printf("(required)\n");
+    }
+  }
+  if (P->noutputs > 0)
+    printf("\nOutputs:\n");
+  for (int i = 0; i < P->noutputs; i++) {
+    const dcc_output_arg *o = &P->outputs[i];
+    if (P->noutputs == 1)
+      snprintf(flag, sizeof flag, "-o,--output FILE");
+    else
+      snprintf(flag, sizeof flag, "-o-%s,--output-%s FILE", o->name, o->name);
+    print_row(stdout, flag, "");
+    printf("output '%s' (default: \"%s\")\n", o->name, o->path ? o->path : "");
+  }
+  printf("\nOptions:\n");
+  for (int i = 0; i < NRUN; i++) {
+    const char *s = run_opts[i].shrt, *l = run_opts[i].lng, *m = run_opts[i].meta;
+    if (strcmp(s, l) == 0)
+      snprintf(flag, sizeof flag, "-%s%s%s", s, m ? " " : "", m ? m : "");
+    else
+      snprintf(flag, sizeof flag, "-%s,--%s%s%s", s, l, m ? " " : "", m ? m : "");
+    print_row(stdout, flag, run_opts[i].help);
+    printf("\n");
+  }
+  fflush(stdout);
+}
+
+/* ---- driver ---- */
+
+/* Handles the option at argv[*i]: 0, or 1 for -h (stop), or -1 on error. */
+
+static int check_required(const parser *P)
+{
+  char names[1024] = "";
+  int missing = 0;
+  for (int i = 0; i < P->ninputs; i++) {
+    const dcc_arg *a = &P->inputs[i];
+    if (a->is_set || a->has_default)
+      continue;
+    size_t len = strlen(names);
+    snprintf(names + len, sizeof names - len, "%s-%s", missing ? ", " : "", a->name);
+    missing++;
+  }
+  if (missing)
+    return fail(P, "missing required input%s: %s", missing == 1 ? "" : "s", names);
+  return 0;
+}
+
+static int handle_word(const parser *P, int *i, int *help)
+{
+  const char *w = P->argv[*i];
+  option o = find_option(P, w);
+  switch (o.kind) {
+  case OPT_NONE:
+    if (w[0] == '-' && w[1] != '\0')
+      return fail(P, "unknown option '%s' (try -h)", w);
+    return fail(P, "unexpected argument '%s' (try -h)", w);
+  case OPT_INPUT:
+    return set_input(P, i, &P->inputs[o.index]);
+  case OPT_OUTPUT: {
+    const char *val;
+    if (take_values(P, i, 1, &val))
+      return -1;
+    P->outputs[o.index].path = val;
+    return 0;
+  }
+  case OPT_HELP:
+    *help = 1;
+    return 1;
+  default:
+    return set_run_opt(P, i, o.kind);
+  }
+}
+
+int dcc_parse_args(int argc, char **argv, const char *prog, const char *summary,
+                   dcc_arg *inputs, int ninputs, dcc_output_arg *outputs, int noutputs,
+                   dcc_run_opts *opts)
+{
+  parser P = {prog, inputs, ninputs, outputs, noutputs, opts, argc, argv};
+  *opts = (dcc_run_opts){0, 0, 0, 0, NULL};
+  for (int i = 0; i < ninputs; i++)
+    inputs[i].is_set = 0;
+  int help = 0;
+  for (int i = 1; i < argc && !help; i++)
+    if (handle_word(&P, &i, &help) < 0)
+      return -1;
+  if (help) {
+    usage(&P, summary);
+    return 1;
+  }
+  return check_required(&P);
+}

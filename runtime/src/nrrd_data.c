@@ -1,0 +1,295 @@
+/* nrrd_data.c - read the samples a NRRD header describes, as dcc_real.
+ *
+ * Order of operations (as in teem): the data source is the rest of the
+ * header file after the blank line, or the detached data file; "line skip"
+ * lines are skipped first; then "byte skip" bytes - in the file for raw,
+ * hex and ascii data, in the decompressed stream for gzip.  Byte skip -1
+ * (raw only) means the data are the last bytes of the file.  Every read is
+ * bounded by the buffer it was given: a short source is reported as
+ * "truncated data", never read past.
+ */
+#include "nrrd_read.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define ZLIB_CONST
+#include <zlib.h>
+
+/* ---- files ---- */
+
+int nrrd_read_file(const nrrd_ctx *c, const char *path, unsigned char **bytes, size_t *len)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f)
+    return nrrd_fail(c, "cannot open '%s': %s", path, strerror(errno));
+  size_t cap = 1 << 16, n = 0;
+  unsigned char *buf = malloc(cap);
+  while (buf) {
+    n += fread(buf + n, 1, cap - n, f);
+    if (n < cap || ferror(f))
+      break;
+    unsigned char *bigger = cap <= SIZE_MAX / 2 ? realloc(buf, cap * 2) : NULL;
+    if (!bigger)
+      free(buf);
+    buf = bigger;
+    cap *= 2;
+  }
+  int bad = buf && ferror(f);
+  int saved = errno;
+  fclose(f);
+  if (!buf)
+    return nrrd_fail(c, "cannot read '%s': out of memory", path);
+  if (bad) {
+    free(buf);
+    return nrrd_fail(c, "cannot read '%s': %s", path, strerror(saved));
+  }
+  *bytes = buf;
+  *len = n;
+  return 0;
+}
+
+/* ---- sample decoding ---- */
+
+/* The sz-byte unsigned integer at p in the file's byte order. */
+static inline uint64_t load_bits(const unsigned char *p, size_t sz, int big)
+{
+  uint64_t bits = 0;
+  for (size_t k = 0; k < sz; k++)
+    bits = (bits << 8) | p[big ? k : sz - 1 - k];
+  return bits;
+}
+
+/* Reinterprets the bits as the sample type (two's complement / IEEE 754). */
+#define DECODE_LOOP(UT, T)                                   \
+  for (size_t i = 0; i < count; i++) {                       \
+    UT u = (UT)load_bits(src + i * sizeof(UT), sizeof(UT), big); \
+    T v;                                                     \
+    memcpy(&v, &u, sizeof v);                                \
+    out[i] = (dcc_real)v;                                    \
+  }                                                          \
+  break
+
+static void decode_binary(const unsigned char *src, size_t count, nrrd_type type, int big,
+                          dcc_real *out)
+{
+  switch (type) {
+  case NT_INT8: DECODE_LOOP(uint8_t, int8_t);
+  case NT_UINT8: DECODE_LOOP(uint8_t, uint8_t);
+  case NT_INT16: DECODE_LOOP(uint16_t, int16_t);
+  case NT_UINT16: DECODE_LOOP(uint16_t, uint16_t);
+  case NT_INT32: DECODE_LOOP(uint32_t, int32_t);
+  case NT_UINT32: DECODE_LOOP(uint32_t, uint32_t);
+  case NT_INT64: DECODE_LOOP(uint64_t, int64_t);
+  case NT_UINT64: DECODE_LOOP(uint64_t, uint64_t);
+  case NT_FLOAT: DECODE_LOOP(uint32_t, float);
+  case NT_DOUBLE: DECODE_LOOP(uint64_t, double);
+  }
+}
+
+static int truncated(const nrrd_ctx *c, size_t expected, size_t got)
+{
+  return nrrd_fail_file(c, "has truncated data: expected %zu values, got %zu", expected, got);
+}
+
+/* ---- encodings: each decodes `count` samples from src[0..n) ---- */
+
+typedef struct {
+  const nrrd_ctx *c;
+  const nrrd_header *h;
+  size_t count;
+  dcc_real *out;
+} decode_job;
+
+static int skip_bytes(const decode_job *j, const unsigned char **src, size_t *n)
+{
+  if ((unsigned long long)j->h->byte_skip > *n)
+    return truncated(j->c, j->count, 0);
+  *src += j->h->byte_skip;
+  *n -= (size_t)j->h->byte_skip;
+  return 0;
+}
+
+static int read_raw(const decode_job *j, const unsigned char *src, size_t n)
+{
+  size_t tsize = nrrd_type_size(j->h->type), need = j->count * tsize;
+  if (j->h->byte_skip == -1) {
+    if (n >= need)
+      src += n - need, n = need;
+  } else if (skip_bytes(j, &src, &n)) {
+    return -1;
+  }
+  if (n < need)
+    return truncated(j->c, j->count, n / tsize);
+  decode_binary(src, j->count, j->h->type, j->h->endian == NEND_BIG, j->out);
+  return 0;
+}
+
+static int hex_digit(int ch)
+{
+  if (ch >= '0' && ch <= '9')
+    return ch - '0';
+  if (ch >= 'a' && ch <= 'f')
+    return ch - 'a' + 10;
+  if (ch >= 'A' && ch <= 'F')
+    return ch - 'A' + 10;
+  return -1;
+}
+
+static int is_blank(int ch) { return ch == ' ' || ch == '\t' || ch == '\n' || ch == '\r' || ch == '\v' || ch == '\f'; }
+
+/* Hex: two digits per byte, whitespace between bytes ignored. */
+static int read_hex(const decode_job *j, const unsigned char *src, size_t n)
+{
+  if (skip_bytes(j, &src, &n))
+    return -1;
+  size_t tsize = nrrd_type_size(j->h->type), need = j->count * tsize, got = 0;
+  unsigned char *bytes = malloc(need ? need : 1);
+  if (!bytes)
+    return nrrd_fail(j->c, "out of memory reading '%s'", j->c->path);
+  int half = -1;
+  for (size_t i = 0; i < n && got < need; i++) {
+    if (is_blank(src[i]))
+      continue;
+    int d = hex_digit(src[i]);
+    if (d < 0) {
+      free(bytes);
+      return nrrd_fail_file(j->c, "has a bad hex digit at data byte %zu", i);
+    }
+    if (half < 0)
+      half = d;
+    else
+      bytes[got++] = (unsigned char)(half * 16 + d), half = -1;
+  }
+  if (got < need) {
+    free(bytes);
+    return truncated(j->c, j->count, got / tsize);
+  }
+  decode_binary(bytes, j->count, j->h->type, j->h->endian == NEND_BIG, j->out);
+  free(bytes);
+  return 0;
+}
+
+/* Ascii: numbers separated by whitespace or commas, parsed with strtod. */
+static int read_ascii(const decode_job *j, const unsigned char *src, size_t n)
+{
+  if (skip_bytes(j, &src, &n))
+    return -1;
+  size_t i = 0, got = 0;
+  while (got < j->count) {
+    while (i < n && (is_blank(src[i]) || src[i] == ','))
+      i++;
+    if (i == n)
+      return truncated(j->c, j->count, got);
+    char tok[128];
+    size_t k = 0;
+    while (i < n && !is_blank(src[i]) && src[i] != ',' && k + 1 < sizeof tok)
+      tok[k++] = (char)src[i++];
+    tok[k] = '\0';
+    char *end;
+    double v = strtod(tok, &end);
+    if (end == tok || *end || (i < n && !is_blank(src[i]) && src[i] != ','))
+      return nrrd_fail_file(j->c, "has a bad ascii value at value %zu", got);
+    j->out[got++] = (dcc_real)v;
+  }
+  return 0;
+}
+
+/* Inflates gzip (or zlib, or concatenated gzip members) from src[0..n)
+ * into dst[0..need); *got is the number of bytes produced. */
+static int gunzip(const decode_job *j, const unsigned char *src, size_t n, unsigned char *dst,
+                  size_t need, size_t *got)
+{
+  z_stream zs;
+  memset(&zs, 0, sizeof zs);
+  if (inflateInit2(&zs, 15 + 32) != Z_OK)
+    return nrrd_fail(j->c, "cannot start zlib for '%s'", j->c->path);
+  size_t in = 0, out = 0;
+  int r = Z_OK;
+  while (out < need) {
+    if (zs.avail_in == 0) {
+      if (in == n)
+        break;
+      size_t chunk = n - in < UINT_MAX ? n - in : UINT_MAX;
+      zs.next_in = src + in, zs.avail_in = (uInt)chunk, in += chunk;
+    }
+    size_t room = need - out < UINT_MAX ? need - out : UINT_MAX;
+    zs.next_out = dst + out, zs.avail_out = (uInt)room;
+    r = inflate(&zs, Z_NO_FLUSH);
+    out += room - zs.avail_out;
+    if (r == Z_STREAM_END && (zs.avail_in > 0 || in < n))
+      r = inflateReset(&zs); /* another gzip member follows */
+    else if (r == Z_STREAM_END)
+      break;
+    if (r == Z_BUF_ERROR && zs.avail_in == 0)
+      r = Z_OK;
+    if (r != Z_OK)
+      break;
+  }
+  inflateEnd(&zs);
+  *got = out;
+  if (r != Z_OK && r != Z_STREAM_END && out < need)
+    return nrrd_fail_file(j->c, "has corrupt gzip data (%s)", zs.msg ? zs.msg : zError(r));
+  return 0;
+}
+
+static int read_gzip(const decode_job *j, const unsigned char *src, size_t n)
+{
+  size_t tsize = nrrd_type_size(j->h->type);
+  size_t skip = (size_t)j->h->byte_skip, need = j->count * tsize;
+  if (skip > SIZE_MAX - need)
+    return nrrd_fail_file(j->c, "has a 'byte skip' too large");
+  unsigned char *bytes = malloc(skip + need ? skip + need : 1);
+  if (!bytes)
+    return nrrd_fail(j->c, "out of memory reading '%s'", j->c->path);
+  size_t got = 0;
+  int r = gunzip(j, src, n, bytes, skip + need, &got);
+  if (r == 0 && got < skip + need)
+    r = truncated(j->c, j->count, got > skip ? (got - skip) / tsize : 0);
+  if (r == 0)
+    decode_binary(bytes + skip, j->count, j->h->type, j->h->endian == NEND_BIG, j->out);
+  free(bytes);
+  return r;
+}
+
+/* Skips "line skip" lines at the start of the data source. */
+static int skip_lines(const decode_job *j, const unsigned char **src, size_t *n)
+{
+  for (long long k = 0; k < j->h->line_skip; k++) {
+    const unsigned char *eol = memchr(*src, '\n', *n);
+    if (!eol)
+      return nrrd_fail_file(j->c, "has fewer data lines than 'line skip: %lld'", j->h->line_skip);
+    *n -= (size_t)(eol + 1 - *src);
+    *src = eol + 1;
+  }
+  return 0;
+}
+
+int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
+                   size_t len, size_t count, dcc_real *out)
+{
+  nrrd_ctx dc = *c;   /* messages about the data name the file that holds it */
+  unsigned char *detached = NULL;
+  const unsigned char *src = file + h->data_offset;
+  size_t n = len - h->data_offset;
+  if (h->data_file) {
+    if (nrrd_read_file(c, h->data_file, &detached, &n))
+      return -1;
+    src = detached;
+    dc.path = h->data_file;
+  }
+  decode_job j = {&dc, h, count, out};
+  int r = skip_lines(&j, &src, &n);
+  if (r == 0) {
+    switch (h->encoding) {
+    case NE_RAW: r = read_raw(&j, src, n); break;
+    case NE_HEX: r = read_hex(&j, src, n); break;
+    case NE_ASCII: r = read_ascii(&j, src, n); break;
+    case NE_GZIP: r = read_gzip(&j, src, n); break;
+    }
+  }
+  free(detached);
+  return r;
+}

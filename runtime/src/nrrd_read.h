@@ -1,0 +1,93 @@
+/* nrrd_read.h - internal interface of the NRRD reader (not for generated code).
+ *
+ * Reading is split in three steps: nrrd_header.c parses the text header into
+ * an nrrd_header (validating every field it records), nrrd_data.c decodes
+ * the samples into dcc_real, and image.c normalizes the axes into Diderot's
+ * world space.  Every step reports failures through nrrd_fail*, which write
+ * one line "input 'NAME': ..." into the caller's buffer and return -1.
+ */
+#ifndef DCC_NRRD_READ_H
+#define DCC_NRRD_READ_H
+
+#include "dcc/runtime.h"
+
+#define NRRD_DIM_MAX 16       /* teem's NRRD_DIM_MAX */
+#define NRRD_SPACE_DIM_MAX 8  /* teem's NRRD_SPACE_DIM_MAX */
+
+#ifdef __GNUC__
+#define NRRD_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#else
+#define NRRD_PRINTF(a, b)
+#endif
+
+typedef enum {
+  NT_INT8, NT_UINT8, NT_INT16, NT_UINT16, NT_INT32, NT_UINT32,
+  NT_INT64, NT_UINT64, NT_FLOAT, NT_DOUBLE
+} nrrd_type;
+
+typedef enum { NE_RAW, NE_ASCII, NE_HEX, NE_GZIP } nrrd_encoding;
+typedef enum { NEND_UNSET, NEND_LITTLE, NEND_BIG } nrrd_endian;
+typedef enum { NC_UNKNOWN, NC_NODE, NC_CELL } nrrd_center;
+
+/* An axis kind.  `domain` kinds (and a missing kind) are space axes;
+ * `size` is the axis size the kind implies (0: any); `component` marks the
+ * kinds Diderot accepts for the voxel-component axis. */
+typedef struct {
+  const char *name;
+  int domain;
+  int size;
+  int component;
+} nrrd_kind;
+
+typedef struct {
+  int dim;                                  /* number of axes */
+  size_t size[NRRD_DIM_MAX];
+  const nrrd_kind *kind[NRRD_DIM_MAX];      /* NULL: unknown ("???", "none", absent) */
+  double spacing[NRRD_DIM_MAX];             /* NaN when absent */
+  double min[NRRD_DIM_MAX], max[NRRD_DIM_MAX];
+  nrrd_center center[NRRD_DIM_MAX];
+  int space_dim;                            /* 0: no space given */
+  int has_dir[NRRD_DIM_MAX];                /* 0 for "none" or absent */
+  double dir[NRRD_DIM_MAX][NRRD_SPACE_DIM_MAX];
+  int has_origin;
+  double origin[NRRD_SPACE_DIM_MAX];
+  nrrd_type type;
+  nrrd_encoding encoding;
+  nrrd_endian endian;
+  long long byte_skip;                      /* -1: data is the last bytes of the file */
+  long long line_skip;
+  char *data_file;                          /* detached data, resolved path; NULL: attached */
+  size_t data_offset;                       /* attached data starts here in the header file */
+  unsigned seen;                            /* bit per field id, to reject duplicates */
+} nrrd_header;
+
+typedef struct {
+  const char *input;  /* Diderot input name, for messages */
+  const char *path;   /* the header file */
+  char *err;
+  size_t errlen;
+} nrrd_ctx;
+
+/* "input 'NAME': <msg>" */
+int nrrd_fail(const nrrd_ctx *c, const char *fmt, ...) NRRD_PRINTF(2, 3);
+/* "input 'NAME': 'PATH' <msg>" */
+int nrrd_fail_file(const nrrd_ctx *c, const char *fmt, ...) NRRD_PRINTF(2, 3);
+
+size_t nrrd_type_size(nrrd_type t);
+const char *nrrd_type_name(nrrd_type t);
+
+/* Reads a whole file; *bytes is malloc'd (free it).  0 or -1 with message. */
+int nrrd_read_file(const nrrd_ctx *c, const char *path, unsigned char **bytes, size_t *len);
+
+/* Parses and validates the header at the start of buf[0..len). */
+int nrrd_parse_header(const nrrd_ctx *c, const unsigned char *buf, size_t len, nrrd_header *h);
+void nrrd_header_free(nrrd_header *h);
+/* Number of samples the header describes (product of the sizes). */
+size_t nrrd_header_count(const nrrd_header *h);
+
+/* Decodes exactly `count` samples into out.  `file`/`len` hold the header
+ * file (used when the data is attached); a detached data file is read here. */
+int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
+                   size_t len, size_t count, dcc_real *out);
+
+#endif /* DCC_NRRD_READ_H */

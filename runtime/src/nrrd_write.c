@@ -1,0 +1,170 @@
+/* nrrd_write.c - write program outputs as raw little-endian NRRD files.
+ *
+ * The header is the minimal NRRD0004 one the original writes for outputs
+ * (reference-semantics 5.7): type, dimension, sizes, optional kinds, endian
+ * and encoding, then a blank line and the samples.  The file is first
+ * written under a fresh temporary name in the same directory ("<path>.tmp-
+ * <pid>-<n>", created with O_EXCL) and renamed over `path` only when every
+ * byte is written, so readers never see a partial file and a failed write
+ * leaves nothing behind.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "dcc/runtime.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static const char *const type_names[] = {"uint8", "int32", "int64", "float", "double"};
+
+size_t dcc_nrrd_type_size(int type)
+{
+  static const size_t sizes[] = {1, 4, 8, 4, 8};
+  return (type >= DCC_NRRD_UINT8 && type <= DCC_NRRD_DOUBLE) ? sizes[type] : 0;
+}
+
+#ifdef __GNUC__
+__attribute__((format(printf, 3, 4)))
+#endif
+static int fail(char *err, size_t errlen, const char *fmt, ...)
+{
+  if (err && errlen) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+  }
+  return -1;
+}
+
+static int host_is_big_endian(void)
+{
+  const uint16_t one = 1;
+  unsigned char b;
+  memcpy(&b, &one, 1);
+  return b == 0;
+}
+
+/* Writes n samples of `tsize` bytes, byte-swapping on big-endian hosts. */
+static int write_samples(FILE *f, const unsigned char *data, size_t n, size_t tsize)
+{
+  if (tsize == 1 || !host_is_big_endian())
+    return fwrite(data, tsize, n, f) == n ? 0 : -1;
+  unsigned char chunk[4096];
+  size_t per = sizeof chunk / tsize;
+  for (size_t i = 0; i < n; i += per) {
+    size_t m = n - i < per ? n - i : per;
+    for (size_t k = 0; k < m; k++)
+      for (size_t b = 0; b < tsize; b++)
+        chunk[k * tsize + b] = data[(i + k) * tsize + tsize - 1 - b];
+    if (fwrite(chunk, tsize, m, f) != m)
+      return -1;
+  }
+  return 0;
+}
+
+static void write_header(FILE *f, int type, int naxes, const int *sizes, const char *const *kinds)
+{
+  fprintf(f, "NRRD0004\n");
+  fprintf(f, "# Complete NRRD file format specification at:\n");
+  fprintf(f, "# http://teem.sourceforge.net/nrrd/format.html\n");
+  fprintf(f, "type: %s\ndimension: %d\nsizes:", type_names[type], naxes);
+  for (int i = 0; i < naxes; i++)
+    fprintf(f, " %d", sizes[i]);
+  int any_kind = 0;
+  for (int i = 0; kinds && i < naxes; i++)
+    any_kind |= kinds[i] != NULL;
+  if (any_kind) {
+    fprintf(f, "\nkinds:");
+    for (int i = 0; i < naxes; i++)
+      fprintf(f, " %s", kinds[i] ? kinds[i] : "???");
+  }
+  fprintf(f, "\nendian: little\nencoding: raw\n\n");
+}
+
+/* A kind is one word of visible characters. */
+static int valid_kind(const char *k)
+{
+  if (!*k)
+    return 0;
+  for (; *k; k++)
+    if (*k <= ' ' || *k >= 127)
+      return 0;
+  return 1;
+}
+
+static int check_args(const char *path, int type, int naxes, const int *sizes,
+                      const char *const *kinds, size_t *count, char *err, size_t errlen)
+{
+  if (dcc_nrrd_type_size(type) == 0)
+    return fail(err, errlen, "cannot write '%s': unknown sample type %d", path, type);
+  if (naxes < 1 || naxes > 16)
+    return fail(err, errlen, "cannot write '%s': %d axes (must be 1..16)", path, naxes);
+  size_t n = 1;
+  for (int i = 0; i < naxes; i++) {
+    if (sizes[i] < 1)
+      return fail(err, errlen, "cannot write '%s': axis %d has size %d", path, i, sizes[i]);
+    if ((size_t)sizes[i] > SIZE_MAX / 8 / n)
+      return fail(err, errlen, "cannot write '%s': sizes too large", path);
+    n *= (size_t)sizes[i];
+    if (kinds && kinds[i] && !valid_kind(kinds[i]))
+      return fail(err, errlen, "cannot write '%s': axis %d has a bad kind", path, i);
+  }
+  *count = n;
+  return 0;
+}
+
+/* Creates a fresh temporary file next to path; *tmp is malloc'd. */
+static FILE *open_temp(const char *path, char **tmp)
+{
+  static atomic_int counter = 0;
+  size_t len = strlen(path) + 48;
+  *tmp = malloc(len);
+  if (!*tmp)
+    return NULL;
+  for (int tries = 0; tries < 100; tries++) {
+    snprintf(*tmp, len, "%s.tmp-%ld-%d", path, (long)getpid(), atomic_fetch_add(&counter, 1));
+    int fd = open(*tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
+    if (fd >= 0) {
+      FILE *f = fdopen(fd, "wb");
+      if (!f) {
+        close(fd);
+        unlink(*tmp);
+      }
+      return f;
+    }
+    if (errno != EEXIST)
+      break;
+  }
+  return NULL;
+}
+
+int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
+                   const char *const *kinds, const void *data, char *err, size_t errlen)
+{
+  size_t count = 0;
+  if (check_args(path, type, naxes, sizes, kinds, &count, err, errlen))
+    return -1;
+  char *tmp = NULL;
+  FILE *f = open_temp(path, &tmp);
+  if (!f) {
+    int e = errno;
+    free(tmp);
+    return fail(err, errlen, "cannot write '%s': %s", path, strerror(e));
+  }
+  write_header(f, type, naxes, sizes, kinds);
+  int bad = write_samples(f, data, count, dcc_nrrd_type_size(type)) != 0 || ferror(f);
+  int e = errno;
+  if (fclose(f) != 0 && !bad)
+    bad = 1, e = errno;
+  if (!bad && rename(tmp, path) != 0)
+    bad = 1, e = errno;
+  if (bad)
+    unlink(tmp);
+  free(tmp);
+  return bad ? fail(err, errlen, "cannot write '%s': %s", path, strerror(e)) : 0;
+}

@@ -1,0 +1,1 @@
+"""Tests of dcc.data: synthetic volumes, NRRD writing, PNG output and the CLI."""
