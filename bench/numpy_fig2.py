@@ -8,7 +8,9 @@ from:
 
 * clipping each ray to the parameter interval where it can pass the inside test
   (a slab test in index space), then re-checking inside exactly per sample;
-* one flat gather of the 64 neighbourhood values per sample;
+* a table of every cell's 4x4x4 neighbourhood (one contiguous 64-value row per
+  cell, built once with sliding_window_view), so a probe is one row gather; a
+  flat 64-offset gather is used instead when the table would exceed 1 GiB;
 * separable contraction (z, then y, then x) sharing partial sums between the
   value and the three gradient components;
 * compositing with cumprod/cumsum along each ray (sequential, as the strand does);
@@ -101,14 +103,33 @@ def clip_rays(
     return first, np.maximum(last, first)
 
 
+def neighbourhood_table(data: np.ndarray, budget_bytes: int = 1 << 30) -> np.ndarray | None:
+    """Per cell n - 1 (n = floor of an inside position), its 4x4x4 values as one row:
+    shape (cells, 64), so a probe gathers one contiguous row. None if over budget."""
+    cells = int(np.prod(np.asarray(data.shape) - 3))
+    if cells * 64 * data.itemsize > budget_bytes:
+        return None
+    windows = np.lib.stride_tricks.sliding_window_view(data, (4, 4, 4))
+    return np.ascontiguousarray(windows).reshape(cells, 64)
+
+
+def gather(data: np.ndarray, table: np.ndarray | None, corner: np.ndarray) -> np.ndarray:
+    """(N, 4, 4, 4) neighbourhood values [ox, oy, oz] starting at index corner (N, 3)."""
+    if table is not None:
+        cell = np.ravel_multi_index(tuple(corner.T), tuple(np.asarray(data.shape) - 3))
+        return np.take(table, cell, axis=0).reshape(-1, 4, 4, 4)
+    strides = np.asarray(data.strides) // data.itemsize
+    grid = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    return np.take(data.reshape(-1), (corner @ strides)[:, None] + grid @ strides).reshape(-1, 4, 4, 4)
+
+
 def probe_value_gradient(
-    flat: np.ndarray, strides: np.ndarray, offsets: np.ndarray, xi: np.ndarray, M: np.ndarray
+    data: np.ndarray, table: np.ndarray | None, xi: np.ndarray, M: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """bspln3 value and world gradient at index positions xi (N, 3), all inside."""
     base = np.floor(xi)
     (wx, dx), (wy, dy), (wz, dz) = (bspln3_weights(xi[:, a] - base[:, a]) for a in range(3))
-    start = (base.astype(np.int64) - 1) @ strides
-    vals = flat[start[:, None] + offsets].reshape(-1, 4, 4, 4)  # [n, ox, oy, oz]
+    vals = gather(data, table, base.astype(np.int64) - 1)
     z0 = np.einsum("nijk,nk->nij", vals, wz)
     z1 = np.einsum("nijk,nk->nij", vals, dz)
     y00, y10, y01 = np.einsum("nij,nj->ni", z0, wy), np.einsum("nij,nj->ni", z0, dy), np.einsum("nij,nj->ni", z1, wy)
@@ -142,23 +163,23 @@ def composite(aa: np.ndarray, light: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _march_chunk(
-    vol: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    vol: tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray],
     eye: np.ndarray, rays: np.ndarray, distances: np.ndarray,
     first: np.ndarray, last: np.ndarray, v0: float, thick: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Gray and tt for one chunk of rays, evaluating only candidate samples."""
-    flat, strides, offsets, M_t = vol
-    M, t, size = M_t
+    data, table, M, t = vol
+    size = np.asarray(data.shape, dtype=data.dtype)
     width = int((last - first).max(initial=0))
     k = first[:, None] + np.arange(width)
     valid = k < last[:, None]
-    rayN = distances[np.minimum(k, len(distances) - 1)].astype(flat.dtype)
+    rayN = distances[np.minimum(k, len(distances) - 1)].astype(data.dtype)
     pos = eye + rayN[..., None] * rays[:, None, :]
     xi = pos @ M.T + t
     valid &= np.all((xi > SUPPORT - 1) & (xi < size - SUPPORT), axis=-1)
-    aa, light = np.zeros(k.shape, flat.dtype), np.zeros(k.shape, flat.dtype)
+    aa, light = np.zeros(k.shape, data.dtype), np.zeros(k.shape, data.dtype)
     if valid.any():
-        value, grad = probe_value_gradient(flat, strides, offsets, xi[valid], M)
+        value, grad = probe_value_gradient(data, table, xi[valid], M)
         aa[valid], light[valid] = shade(value, grad, v0, thick)
     return composite(aa, light)
 
@@ -167,26 +188,22 @@ def render_array(
     data: np.ndarray, M: np.ndarray, t: np.ndarray,
     camEye: Sequence[float], camDepth: float, camFOV: float, imgRes: int,
     rayStep: float, thick: float, v0: float,
-    dtype: type = np.float32, chunk_samples: int = 1 << 18,
+    dtype: type = np.float32, chunk_samples: int = 1 << 15,
 ) -> np.ndarray:
     """Fig. 2 image (imgRes, imgRes, 4) indexed [vi, ui, channel] of a loaded volume."""
     data = np.ascontiguousarray(data, dtype=dtype)
-    strides = np.asarray(data.strides) // data.itemsize
-    grid = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     eye = np.asarray(camEye, dtype=np.float64)
     rays = camera_rays(eye, camFOV, imgRes)
     distances = ray_distances(float(np.linalg.norm(eye)), camDepth, rayStep)
-    size = np.asarray(data.shape, dtype=np.float64)
-    first, last = clip_rays(M @ eye + t, rays @ M.T, size, distances)
-    vol = (data.reshape(-1), strides, grid @ strides, (M.astype(dtype), t.astype(dtype), size.astype(dtype)))
+    first, last = clip_rays(M @ eye + t, rays @ M.T, np.asarray(data.shape, float), distances)
+    vol = (data, neighbourhood_table(data), M.astype(dtype), t.astype(dtype))
     gray, tt = np.zeros(len(rays)), np.ones(len(rays))
     per_ray = max(int((last - first).max(initial=1)), 1)
     step = max(chunk_samples // per_ray, 1)
     for lo in range(0, len(rays), step):
         sl = slice(lo, lo + step)
-        g, tr = _march_chunk(vol, eye.astype(dtype), rays[sl].astype(dtype), distances,
-                             first[sl], last[sl], dtype(v0), dtype(thick))
-        gray[sl], tt[sl] = g, tr
+        gray[sl], tt[sl] = _march_chunk(vol, eye.astype(dtype), rays[sl].astype(dtype), distances,
+                                        first[sl], last[sl], dtype(v0), dtype(thick))
     q = np.where(tt < 1, 1.0 - tt, 1.0)
     rgba = np.stack([gray / q, gray / q, gray / q, 1.0 - tt], axis=-1)
     return rgba.reshape(imgRes, imgRes, 4).astype(dtype)

@@ -10,15 +10,16 @@ style figures.
 from __future__ import annotations
 
 from dcc import ein as E
+from dcc.ein import printer as P
 from dcc import ir
 
 
 def _ein_text(e: E.Ein, style: str) -> str:
     if style == "latex":
-        return E.to_latex(e)
+        return P.to_latex(e)
     if style == "unicode":
-        return E.to_unicode(e)
-    return E.to_text(e)
+        return P.to_unicode(e)
+    return P.to_text(e)
 
 
 def _attrs(s: ir.Let, style: str) -> str:

@@ -35,8 +35,8 @@ from dataclasses import replace
 
 from . import derivative, rules_algebra, rules_probe, rules_sums  # noqa: F401  (register rules)
 from .rulebook import RULES
-from .terms import Apply, Conv, Ein, Field, Lift, Neg, Probe, Prod, Sub, Sum, Term, Add
-from .traverse import children, map_children, mentions, walk
+from .terms import Add, Apply, Conv, Ein, Field, Neg, Probe, Prod, Sub, Sum, Term
+from .traverse import map_children, mentions, walk
 
 MAX_ROUNDS = 50
 MAX_STEPS = 100_000  # rule firings at one node before we call it a rule cycle
@@ -126,8 +126,6 @@ def normal_form_violations(t: Term | Ein) -> list[str]:
                 out.append("Sub")
             case Add(ts) | Prod(ts) if len(ts) < 2 or any(type(c) is type(x) for c in ts):
                 out.append(f"{type(x).__name__} not flat")
-            case Lift() if any(isinstance(p, Probe) for p in walk(body) if x in children(p)):
-                out.append("Lift under a Probe")
     return out
 
 

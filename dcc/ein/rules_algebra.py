@@ -271,10 +271,10 @@ def pow_sqrt(t: PowInt) -> Term | None:
 
 @rule(PowInt)
 def pow_prod(t: PowInt) -> Term | None:
-    """(c·x)^n = c^n·x^n for a constant c."""
+    """(a·b)^n = a^n·b^n."""
     match t:
-        case PowInt(Prod((Const(v), *rest)), n):
-            return prod((Const(v**n), PowInt(prod(rest), n)))
+        case PowInt(Prod(ts), n):
+            return prod(PowInt(x, n) for x in ts)
     return None
 
 

@@ -157,7 +157,7 @@ class Translator:
             return self.read_slot(v, b, ctx) if isinstance(v, ir.Slot) else v
         if e.name in self.field_defs:
             # rematerialize the field's definition in the global scope
-            gctx = Ctx(self.global_env(), {}, ctx.facts)
+            gctx = Ctx(self.global_env(), ctx.cache, ctx.facts)   # slot values are shared
             return self.expr(self.field_defs[e.name], b, gctx)
         slot = self.globals.get(e.name) or self.inputs.get(e.name)
         if slot is None:
@@ -252,9 +252,9 @@ class Translator:
         if ctx.func_depth > 64:
             raise unsupported(e.span, "recursion")
         args = [self.expr(a, b, ctx) for a in e.args]
-        fctx = Ctx(self.global_env(), {}, ctx.facts, ctx.func_depth + 1)
-        # globals read inside the function share the caller's cached values
-        fctx.cache = {s: t for s, t in ctx.cache.items() if s.kind in ("global", "input")}
+        # the callee sees only globals, but shares the caller's slot cache (its locals
+        # are slots of their own, so nothing of the caller's can be shadowed)
+        fctx = Ctx(self.global_env(), ctx.cache, ctx.facts, ctx.func_depth + 1)
         for p, a in zip(fd.params, args):
             fctx.env[p.name] = a
         ret_ty = e.ty
@@ -262,9 +262,6 @@ class Translator:
             v = self.func_block(fd.body, ret_ty, b, fctx)
         else:
             v = self.expr(fd.body, b, fctx)
-        for s, t in fctx.cache.items():
-            if s.kind in ("global", "input") and s in ctx.cache:
-                ctx.cache[s] = t
         return v
 
     def func_block(self, body: A.Block, ty: Type, b: ir.Builder, ctx: Ctx) -> ir.Temp:

@@ -81,7 +81,7 @@ class Lowerer:
     def stmt(self, s: ir.Stmt, env: dict, lb: LowBuilder) -> None:
         match s:
             case ir.Let(dst=d) if isinstance(d.ty, KernelTy):
-                return
+                env[d] = LV((), ())   # static: kernel_weights reads its name
             case ir.Let():
                 env[s.dst] = self.let(s, env, lb)
             case ir.GetSlot(dst=d, slot=slot):

@@ -144,7 +144,7 @@ class Expander:
             img, ctl = self.image_of(args[pr.e.img])
             kname = self.kernel_of(args[pr.e.krn])
             pos = args[pr.pos]
-            support = KERNELS[kname].supportupport
+            support = KERNELS[kname].support
             guarded = ctl != "none" or (pos.id, self.image_name(img), support) in facts or any(
                 f[0] == pos.id and f[1] == self.image_name(img) and f[2] >= support for f in facts)
             site = ProbeSite(img, ctl, kname, pos, guarded)

@@ -224,6 +224,9 @@ class AstBuilder(Transformer):
         name = c[0].value
         return A.TypeExpr(tspan(c[0]), name, _SHAPES.get(name, ()))
 
+    def base_type(self, c: list) -> A.TypeExpr:
+        return c[0]
+
     def named_type(self, c: list) -> A.TypeExpr:
         return A.TypeExpr(tspan(c[0]), c[0].value)
 

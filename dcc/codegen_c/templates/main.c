@@ -16,7 +16,6 @@
 #define DCC_NRRD_INT32_OR_64 DCC_NRRD_INT32
 #endif
 
-enum { DCC_ACTIVE = 0, DCC_STABILIZE = 1, DCC_DIE = 2 };
 enum { DCC_ST_ACTIVE = 0, DCC_ST_STABLE = 1, DCC_ST_DEAD = 2 };
 
 typedef struct {

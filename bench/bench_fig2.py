@@ -1,0 +1,75 @@
+"""Benchmark: the paper's Fig. 2 renderer on the Möbius volume (printed, never asserted).
+
+Measures, in one process on one machine:
+  * compile time, cold (empty cache) and cached (unchanged program);
+  * render wall time at 512x512, rayStep 0.005, with -n 1 and -n 2 (median of runs);
+  * the same render by the vectorized numpy baseline (bench/numpy_fig2.py),
+    scaled from a smaller image when --numpy-res is below 512;
+and prints the 2-thread speedup and the dcc/numpy ratio.
+
+    python3 bench/bench_fig2.py [--res 512] [--step 0.005] [--repeat 3] [--numpy-res 128]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from dcc.data import synth  # noqa: E402
+
+
+def timed(cmd: list[str], env: dict | None = None, cwd: Path | None = None) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, cwd=cwd, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--res", type=int, default=512)
+    ap.add_argument("--step", type=float, default=0.005)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--numpy-res", type=int, default=128)
+    a = ap.parse_args()
+    cam = synth.MOBIUS_CAMERA
+    with tempfile.TemporaryDirectory() as td:
+        td = Path(td)
+        vol = td / "mobius.nrrd"
+        synth.write_nrrd(synth.mobius(), vol)
+        env = dict(os.environ, DCC_CACHE_DIR=str(td / "cache"))
+        src = ROOT / "programs/paper/fig2.diderot"
+        exe = td / "fig2"
+        cold = timed([sys.executable, "-m", "dcc", str(src), "-o", str(exe)], env)
+        cached = [timed([sys.executable, "-m", "dcc", str(src), "-o", str(exe)], env) for _ in range(3)]
+        args = [str(exe), "-camEye", *map(str, cam.camEye), "-camDepth", str(cam.camDepth),
+                "-camFOV", str(cam.camFOV), "-imgRes", str(a.res), "-rayStep", str(a.step),
+                "-thick", str(cam.thick), "-v0", str(cam.v0), "-vol", str(vol), "-o", str(td / "o.nrrd")]
+        t1 = [timed(args + ["-n", "1"]) for _ in range(a.repeat)]
+        t2 = [timed(args + ["-n", "2"]) for _ in range(a.repeat)]
+        sys.path.insert(0, str(ROOT / "bench"))
+        from numpy_fig2 import render  # noqa: E402
+        t0 = time.perf_counter()
+        render(str(vol), cam.camEye, 0 + cam.camDepth, cam.camFOV, a.numpy_res, a.step, cam.thick, cam.v0)
+        tnp = (time.perf_counter() - t0) * (a.res / a.numpy_res) ** 2
+    m1, m2 = statistics.median(t1), statistics.median(t2)
+    print(f"Fig. 2, Möbius 64x64x32, {a.res}x{a.res}, rayStep {a.step}")
+    print(f"compile cold        {cold:8.3f} s")
+    print(f"compile cached      {statistics.median(cached):8.3f} s (median of 3)")
+    print(f"render -n 1         {m1:8.3f} s (median of {a.repeat})")
+    print(f"render -n 2         {m2:8.3f} s (median of {a.repeat})")
+    print(f"2-thread speedup    {m1 / m2:8.2f}x")
+    print(f"numpy baseline      {tnp:8.3f} s (measured at {a.numpy_res}^2, scaled by pixel count)")
+    print(f"dcc -n 2 vs numpy   {tnp / m2:8.1f}x faster")
+
+
+if __name__ == "__main__":
+    main()
