@@ -209,7 +209,7 @@ class FuncEmitter:
             case "int2real":
                 return f"(dcc_real){a[0]}"
             case "ifloor":
-                return f"(dcc_int)DCC_MATH(floor)({a[0]})"
+                return f"dcc_ifloor({a[0]})"
             case "seq_str":
                 return f"strcmp({a[0]}, {a[1]}) == 0"
             case "sne_str":
@@ -254,7 +254,13 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
              "#include <stdlib.h>", "#include <string.h>", "",
              "#ifdef DCC_DOUBLE", "#define DCC_MATH(fn) fn", "#else", "#define DCC_MATH(fn) fn##f", "#endif",
              "enum { DCC_ACTIVE = 0, DCC_STABILIZE = 1, DCC_DIE = 2 };",
-             "static FILE *dcc_out;", ""]
+             "static FILE *dcc_out;",
+             "/* floor to int; NaN and far-out positions map to an index no probe accepts */",
+             "static inline dcc_int dcc_ifloor(dcc_real x)",
+             "{",
+             "    dcc_real f = DCC_MATH(floor)(x);",
+             "    return (f >= (dcc_real)-1e8 && f <= (dcc_real)1e8) ? (dcc_int)f : (dcc_int)-100000000;",
+             "}", ""]
     parts.append("typedef struct {")
     for inp in mod.inputs:
         parts.append("    " + _decl(inp.slot.ty, "in_" + _cname(inp.slot.name)))

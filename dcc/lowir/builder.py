@@ -98,6 +98,8 @@ class LowBuilder:
                 return a
             case "rdiv", (a, b) if self.is_const(b, 1.0):
                 return a
+            case "iadd", (a, b) if self.is_const(b, 0) and b not in () and type(c.get(b)) is int:
+                return a
             case ("iadd" | "isub" | "imul"), (a, b) if a in c and b in c:
                 return self.int(INT_FOLD[op](c[a], c[b]))
             case "int2real", (a,) if a in c:

@@ -1,0 +1,56 @@
+"""Golden tests of the IR dumps (`dcc --print-ir text --ir-stage S`) of small programs.
+
+Regenerate with `pytest tests/test_golden.py --update-golden` and review the diff.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from dcc.driver import compile_program
+from dcc.options import Options
+
+GOLDEN = Path(__file__).parent / "golden"
+CASES = [(p, stage) for p in sorted(GOLDEN.glob("*.diderot")) for stage in ("high", "mid", "low")]
+
+
+@pytest.mark.parametrize("path,stage", CASES, ids=[f"{p.stem}-{s}" for p, s in CASES])
+def test_ir_dump_matches_golden(path: Path, stage: str, request):
+    res = compile_program(Options(source=str(path), print_ir="text", ir_stage=stage))
+    text = res["ir_text"]
+    want = GOLDEN / f"{path.stem}.{stage}.txt"
+    if request.config.getoption("--update-golden"):
+        want.write_text(text)
+    assert want.exists(), f"missing golden file {want.name}: run with --update-golden"
+    assert text == want.read_text()
+
+
+def test_ir_dump_is_deterministic():
+    path = GOLDEN / "probe_grad.diderot"
+    a = compile_program(Options(source=str(path), print_ir="text", ir_stage="low"))["ir_text"]
+    b = compile_program(Options(source=str(path), print_ir="text", ir_stage="low"))["ir_text"]
+    assert a == b
+
+
+def _mid(name: str) -> str:
+    return compile_program(Options(source=str(GOLDEN / name), print_ir="text", ir_stage="mid"))["ir_text"]
+
+
+def test_value_and_gradient_share_loads_and_weights():
+    mid = _mid("probe_grad.diderot")
+    assert mid.count("= load_nbhd(") == 1
+    assert mid.count("= w2i(") == 1
+    # orders 0 and 1 on each of 3 axes, each weight vector computed once
+    assert mid.count("= kernel_weights(") == 6
+    assert "probe_ok" in mid  # unguarded: the support test is there
+
+
+def test_guarded_probe_has_no_bounds_test():
+    mid = _mid("hessian_guarded.diderot")
+    assert "probe_ok" not in mid and "nan_unless" not in mid
+    assert mid.count("= load_nbhd(") == 1
+    # a Hessian needs orders 0..2 on every axis and no more
+    assert mid.count("= kernel_weights(") == 9
+    assert "order=3" not in mid
