@@ -118,6 +118,7 @@ def gather(data: np.ndarray, table: np.ndarray | None, corner: np.ndarray) -> np
     if table is not None:
         cell = np.ravel_multi_index(tuple(corner.T), tuple(np.asarray(data.shape) - 3))
         return np.take(table, cell, axis=0).reshape(-1, 4, 4, 4)
+    data = np.ascontiguousarray(data)  # render_array passes C order: no copy there
     strides = np.asarray(data.strides) // data.itemsize
     grid = np.stack(np.meshgrid(*[np.arange(4)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     return np.take(data.reshape(-1), (corner @ strides)[:, None] + grid @ strides).reshape(-1, 4, 4, 4)
@@ -245,8 +246,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(args.vol) if args.vol else _default_volume(Path(tmp))
-        inputs = dict(camEye=args.camEye, camDepth=args.camDepth, camFOV=args.camFOV, imgRes=args.res,
-                      rayStep=args.rayStep, thick=args.thick, v0=args.v0, dtype=np.dtype(args.dtype).type)
+        inputs = {
+            "camEye": args.camEye, "camDepth": args.camDepth, "camFOV": args.camFOV, "imgRes": args.res,
+            "rayStep": args.rayStep, "thick": args.thick, "v0": args.v0, "dtype": np.dtype(args.dtype).type,
+        }
         times = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()

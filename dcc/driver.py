@@ -62,6 +62,10 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     text = Path(opts.source).read_text(encoding="utf-8")
     src = Source(opts.source, text)
     res: dict = {"source": src}
+    quick = _quick_key(text, opts) if opts.output and opts.use_cache and not opts.emit_c else None
+    if quick is not None and _install_cached(quick, Path(opts.output)):
+        res["cached"] = True
+        return res
     prog = run_phase("parse", timings, parse, text, opts.source)
     typed = run_phase("typecheck", timings, check, prog, src)
     res["typed"] = typed
@@ -86,7 +90,43 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
         return res
     res["cached"] = run_phase("build", timings, build_executable, c_text, Path(opts.output),
                               opts.double, opts.use_cache)
+    if quick is not None:
+        _remember(quick, Path(opts.output))
     return res
+
+
+def _quick_key(text: str, opts: Options) -> str:
+    """Hash of the source, the options that shape the C, and dcc itself (compiler,
+    grammar, runtime): an unchanged program is found without running any phase."""
+    import hashlib
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256(text.encode())
+    h.update(f"double={opts.double}".encode())
+    for sub in ("dcc", "grammar", "runtime"):
+        for f in sorted((root / sub).rglob("*")):
+            if f.suffix in (".py", ".lark", ".c", ".h") and f.is_file():
+                st = f.stat()
+                h.update(f"{f.relative_to(root)}:{st.st_size}:{st.st_mtime_ns}".encode())
+    return h.hexdigest()[:24]
+
+
+def _install_cached(key: str, out: Path) -> bool:
+    from dcc.codegen_c.build import _install, cache_dir
+    exe = cache_dir() / f"src-{key}"
+    if not exe.exists():
+        return False
+    _install(exe, out)
+    return True
+
+
+def _remember(key: str, out: Path) -> None:
+    import os
+    import shutil
+    from dcc.codegen_c.build import cache_dir
+    dst = cache_dir() / f"src-{key}"
+    tmp = dst.with_name(dst.name + f".tmp{os.getpid()}")
+    shutil.copy2(out, tmp)
+    os.replace(tmp, dst)
 
 
 def parse_args(argv: list[str]) -> Options:

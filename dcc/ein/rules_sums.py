@@ -126,16 +126,21 @@ def _rot(f: Term, var: int, is3: bool) -> tuple[int, tuple]:
 
 @rule(Sum)
 def eps_symmetric(t: Sum) -> Term | None:
-    """Σ_j Σ_k ε_{..j..k..} ∂_j∂_k F = 0: antisymmetric ε against a symmetric second derivative."""
+    """Σ_j Σ.. Σ_k ε_{..j..k..} ∂_j∂_k F = 0: antisymmetric ε against a symmetric second derivative."""
     j = t.binds[0]
-    match t.e:
-        case Sum(((k, klo, khi),), Prod((Epsilon() | Eps2() as eps, other))):
+    chain, body = [], t.e
+    while isinstance(body, Sum) and len(body.binds) == 1:
+        chain.append(body.binds[0])
+        body = body.e
+    match body:
+        case Prod((Epsilon() | Eps2() as eps, other)):
             pass
         case _:
             return None
-    if (klo, khi) != j[1:] or not (mentions(eps, j[0]) and mentions(eps, k)):
-        return None
-    return ZERO if _symmetric_in(other, j[0], k) else None
+    for k, lo, hi in chain:
+        if (lo, hi) == j[1:] and mentions(eps, j[0]) and mentions(eps, k) and _symmetric_in(other, j[0], k):
+            return ZERO
+    return None
 
 
 def _symmetric_in(t: Term, j: int, k: int) -> bool:

@@ -13,7 +13,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "dcc.data", *args], capture_output=True, text=True, env=env, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "dcc.data", *args], capture_output=True, text=True, env=env, cwd=ROOT, check=False
+    )
 
 
 def test_mobius_and_png_commands(tmp_path: Path) -> None:

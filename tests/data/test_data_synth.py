@@ -113,7 +113,7 @@ def test_polynomial_samples_exactly() -> None:
 
 
 def test_orientation_is_rotation_times_spacing() -> None:
-    dirs, origin = synth.centered_orientation((3, 4, 5), (0.1, 0.2, 0.3), synth.OBLIQUE_ROTATION, (1, 1, 1))
+    dirs, _ = synth.centered_orientation((3, 4, 5), (0.1, 0.2, 0.3), synth.OBLIQUE_ROTATION, (1, 1, 1))
     np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), [0.1, 0.2, 0.3])
     np.testing.assert_allclose(dirs @ dirs.T, np.diag([0.01, 0.04, 0.09]), atol=1e-15)
     np.testing.assert_allclose(synth.OBLIQUE_ROTATION @ synth.OBLIQUE_ROTATION.T, np.eye(3), atol=1e-15)

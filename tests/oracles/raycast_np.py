@@ -24,8 +24,8 @@ out[vi, ui, c] == nrrd.read(path)[0][c, ui, vi].
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -144,7 +144,7 @@ def render(
     return final_rgba(gray, tt).reshape(imgRes, imgRes, 4)
 
 
-def render_file(path: str | Path, **inputs: float | int | Sequence[float]) -> np.ndarray:
+def render_file(path: str | Path, **inputs: float | Sequence[float]) -> np.ndarray:
     """render() on an NRRD file; inputs are the Fig. 2 inputs by name."""
     data, M, t = load_nrrd_world(path)
     return render(data, M, t, **inputs)  # type: ignore[arg-type]

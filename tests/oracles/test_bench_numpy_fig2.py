@@ -36,7 +36,7 @@ def test_bench_matches_oracle(bench, mobius_file: Path) -> None:
 
 
 def test_bench_flat_gather_equals_table(bench, mobius_file: Path) -> None:
-    data, M, t = bench.load_volume(mobius_file)
+    data, M, _ = bench.load_volume(mobius_file)
     xi = np.array([[10.3, 20.7, 5.5], [40.01, 33.9, 20.2]])
     table = bench.neighbourhood_table(data)
     assert bench.neighbourhood_table(data, budget_bytes=0) is None

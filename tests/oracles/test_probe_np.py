@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from dcc.data import synth
-from tests.oracles.probe_np import inside, load_nrrd_world, probe, probe_derivs, to_index, world_transform
+from tests.oracles.probe_np import (
+    inside,
+    load_nrrd_world,
+    probe,
+    probe_derivs,
+    to_index,
+    world_transform,
+)
 
 ORIENTATIONS = {
     "axis": (None, 0.1),

@@ -10,7 +10,7 @@ from dcc.data import synth
 from tests.oracles.probe_np import inside, probe, world_transform
 from tests.oracles.raycast_np import camera_basis, ray_distances, render
 
-SPHERE_CAM = dict(camEye=(1.0, -5.0, 2.0), camDepth=2.5, camFOV=15.0, rayStep=0.01, thick=0.05, v0=0.5)
+SPHERE_CAM = {"camEye": (1.0, -5.0, 2.0), "camDepth": 2.5, "camFOV": 15.0, "rayStep": 0.01, "thick": 0.05, "v0": 0.5}
 
 
 def _one_ray(data, M, t, ui: int, vi: int, cam: dict, imgRes: int) -> list[float]:
@@ -23,8 +23,9 @@ def _one_ray(data, M, t, ui: int, vi: int, cam: dict, imgRes: int) -> list[float
     camV = np.cross(camN, camU)
     near, far = dist - cam["camDepth"] / 2, dist + cam["camDepth"] / 2
     uv_max = math.tan(cam["camFOV"] * math.pi / 360) * dist
-    lerp = lambda x: -uv_max + (x + 0.5) / imgRes * (2 * uv_max)  # noqa: E731
-    ray_vec = camN + (lerp(ui) * camU + lerp(vi) * camV) / dist
+    ray_u = -uv_max + (ui + 0.5) / imgRes * (2 * uv_max)  # lerp(-UVmax, UVmax, -0.5, ui, imgRes-0.5)
+    ray_v = -uv_max + (vi + 0.5) / imgRes * (2 * uv_max)
+    ray_vec = camN + (ray_u * camU + ray_v * camV) / dist
     rayN, gray, tt = near - cam["rayStep"], 0.0, 1.0
     while True:
         rayN += cam["rayStep"]
@@ -79,8 +80,8 @@ def _pixel_of(point: np.ndarray, cam: dict, imgRes: int) -> tuple[float, float]:
     d = point - eye
     d = d / (d @ camN)
     uv_max = np.tan(cam["camFOV"] * np.pi / 360) * dist
-    to_pix = lambda c: (c + uv_max) / (2 * uv_max) * imgRes - 0.5  # noqa: E731
-    return to_pix(dist * (d @ camU)), to_pix(dist * (d @ camV))
+    u, v = dist * (d @ camU), dist * (d @ camV)
+    return (u + uv_max) / (2 * uv_max) * imgRes - 0.5, (v + uv_max) / (2 * uv_max) * imgRes - 0.5
 
 
 def test_sphere_silhouette_and_position() -> None:
