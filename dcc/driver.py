@@ -45,6 +45,20 @@ def run_phase(name: str, timings: dict[str, float], fn: Callable[..., T], *args)
         timings[name] = time.perf_counter() - t0
 
 
+def after(opts: Options, phase: str, mod):
+    """Check (--check-ir) and dump (--dump-after) the IR a phase produced."""
+    from dcc import irprint
+    from dcc.ircheck import check_module
+    if opts.check_ir:
+        try:
+            check_module(mod, phase)
+        except InternalError as e:
+            raise PhaseFailure(phase, e) from e
+    if opts.dump_after in (phase, "all"):
+        sys.stderr.write(irprint.print_module(mod, "unicode"))
+    return mod
+
+
 def compile_program(opts: Options, timings: dict[str, float] | None = None) -> dict:
     """Run the phases opts asks for; returns what they produced (keyed by phase)."""
     from dcc import irprint
@@ -62,7 +76,8 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     text = Path(opts.source).read_text(encoding="utf-8")
     src = Source(opts.source, text)
     res: dict = {"source": src}
-    quick = _quick_key(text, opts) if opts.output and opts.use_cache and not opts.emit_c else None
+    quick = (_quick_key(text, opts) if opts.output and opts.use_cache and not (opts.emit_c or opts.check_ir)
+             else None)
     if quick is not None and _install_cached(quick, Path(opts.output)):
         res["cached"] = True
         return res
@@ -71,13 +86,19 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     res["typed"] = typed
     if opts.check_only:
         return res
-    high = run_phase("high", timings, translate, typed)
-    high = run_phase("high-normalize", timings, normalize_module, high)
+    high = after(opts, "high", run_phase("high", timings, translate, typed))
+    high = after(opts, "high-normalize", run_phase("high-normalize", timings, normalize_module, high))
     res["high"] = high
-    mid = run_phase("mid", timings, expand_probes, high)
+    if opts.stop_after in ("high", "high-normalize"):
+        return res
+    mid = after(opts, "mid", run_phase("mid", timings, expand_probes, high))
     res["mid"] = mid
-    low = run_phase("low", timings, lambda m: optimize(lower(m)), mid)
+    if opts.stop_after == "mid":
+        return res
+    low = after(opts, "low", run_phase("low", timings, lambda m: optimize(lower(m)), mid))
     res["low"] = low
+    if opts.stop_after == "low":
+        return res
     if opts.print_ir:
         stage = {"high": high, "mid": mid, "low": low}[opts.ir_stage]
         res["ir_text"] = irprint.print_module(stage, opts.print_ir)
@@ -140,17 +161,22 @@ def parse_args(argv: list[str]) -> Options:
     ap.add_argument("--double", action="store_true", help="64-bit reals (default: 32-bit float)")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
+    ap.add_argument("--check-ir", action="store_true", help="check the IR after every phase")
+    ap.add_argument("--dump-after", metavar="PHASE", choices=PHASES[2:6] + ("all",),
+                    help="print the IR after PHASE (or all) to stderr")
+    ap.add_argument("--stop-after", metavar="PHASE", choices=PHASES[:7], help="stop after PHASE")
     a = ap.parse_args(argv)
     out = a.output
     if out is None and not (a.check or a.print_ir):
         out = str(Path(a.source).with_suffix(""))
         if out == a.source:
             out += ".exe"
-    if a.check or a.print_ir:
+    if a.check or a.print_ir or a.stop_after:
         out = None
-    return Options(source=a.source, output=out, check_only=a.check, print_ir=a.print_ir,
-                   ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double, use_cache=not a.no_cache,
-                   timings=a.timings)
+    return Options(source=a.source, output=out, check_only=a.check or a.stop_after in ("parse", "typecheck"),
+                   print_ir=a.print_ir, ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double,
+                   use_cache=not a.no_cache, timings=a.timings, check_ir=a.check_ir,
+                   dump_after=a.dump_after, stop_after=a.stop_after)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,3 +16,6 @@ class Options:
     double: bool = False
     use_cache: bool = True
     timings: bool = False
+    check_ir: bool = False           # run the IR checker after every phase
+    dump_after: str | None = None    # phase name or 'all': print that IR to stderr
+    stop_after: str | None = None    # phase name: stop there

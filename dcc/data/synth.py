@@ -60,7 +60,7 @@ class Fig2Camera:
 
 MOBIUS_CAMERA = Fig2Camera()
 
-_COMPONENT_KIND = {2: "2-vector", 3: "3-vector", 4: "4-vector", 9: "3D-matrix"}
+_COMPONENT_KIND = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix", (3, 3): "3D-matrix"}
 
 
 class Volume(NamedTuple):
@@ -257,14 +257,13 @@ def polynomial(
 
 def nrrd_header(vol: Volume, encoding: str = "gzip") -> dict:
     """pynrrd header: float, space RAS, directions, origin, kinds (components first)."""
-    comp = vol.data.shape[3:]
-    n_comp = int(np.prod(comp)) if comp else 0
+    comp = tuple(vol.data.shape[3:])
     dirs = np.asarray(vol.directions, dtype=np.float64)
     kinds = ["space"] * 3
-    if n_comp:
-        if n_comp not in _COMPONENT_KIND:
-            raise ValueError(f"no NRRD kind for {n_comp} components per voxel")
-        kinds = [_COMPONENT_KIND[n_comp]] + kinds
+    if comp:
+        if comp not in _COMPONENT_KIND:
+            raise ValueError(f"no NRRD kind for voxel components of shape {comp}")
+        kinds = [_COMPONENT_KIND[comp]] + kinds
         dirs = np.vstack([np.full((1, 3), np.nan), dirs])
     return {
         "type": "float",

@@ -142,6 +142,9 @@ def test_vector_volume_header(tmp_path: Path) -> None:
     text = (tmp_path / "v.nrrd").read_bytes().split(b"\n\n")[0].decode()
     assert "kinds: 3-vector space space space" in text
     assert "space directions: none (0.10000000000000001,0,0)" in text or "space directions: none (0.1,0,0)" in text
+    mat = synth.Volume(np.zeros((5, 6, 7, 2, 2), np.float32), base.directions, base.origin)
+    synth.write_nrrd(mat, tmp_path / "m.nrrd")
+    assert nrrd.read_header(str(tmp_path / "m.nrrd"))["kinds"][0].lower() == "2d-matrix"
     with pytest.raises(ValueError, match="components"):
         synth.write_nrrd(synth.Volume(np.zeros((5, 6, 7, 5)), base.directions, base.origin), tmp_path / "bad.nrrd")
     with pytest.raises(ValueError, match="encoding"):

@@ -42,7 +42,7 @@ def compile_program(tmp_path: Path):
         src = tmp_path / f"{name}.diderot"
         src.write_text(text)
         exe = tmp_path / name
-        r = dcc(src, "-o", exe, *(["--double"] if double else []))
+        r = dcc(src, "-o", exe, "--check-ir", *(["--double"] if double else []))
         if r.returncode != 0:
             raise AssertionError(f"dcc failed ({r.returncode}):\n{r.stderr}")
         return Compiled(exe, tmp_path)

@@ -1,0 +1,113 @@
+"""IR checker run after each phase with `--check-ir` (and always in the tests).
+
+Checks, for every stage: each temp is defined once, before its uses, in a
+body that encloses the use (structured dominance); phi operands come from
+their own branch; `Exit` appears only in strand methods.  Per stage:
+
+* high-normalize: no EIN keeps a field parameter, every probe is
+  `Probe(Conv(...), x)` (dcc.ein.normal_form_violations);
+* mid: no EIN contains a probe, field or convolution;
+* low: every Let is a scalar op the C emitter knows, every value scalar.
+
+A failure is an InternalError naming the phase (a compiler bug).
+"""
+
+from __future__ import annotations
+
+from dcc import ein as E
+from dcc import ir
+from dcc.diagnostics import InternalError
+from dcc.ein.traverse import walk as walk_term
+from dcc.types import FieldTy
+
+LOW_OPS = {
+    "const", "radd", "rsub", "rmul", "rdiv", "rneg", "rsqrt", "rabs", "rsgn", "rfn", "rfn2",
+    "rmin", "rmax", "rclamp", "select", "int2real", "ifloor", "iadd", "isub", "imul", "idiv",
+    "imod", "ineg", "iabs", "imin", "imax", "rlt", "rle", "rgt", "rge", "req", "rne", "ilt", "ile",
+    "igt", "ige", "ieq", "ine", "beq", "bne", "and", "or", "not", "seq_str", "sne_str", "img_M",
+    "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
+}
+METHODS = {"update", "stabilize"}
+
+
+def check_module(mod: ir.Module, phase: str) -> None:
+    for f in mod.funcs:
+        try:
+            _check_body(f.body, set(f.params), f.name in METHODS)
+            for s in ir.walk(f.body):
+                _check_stage(s, phase)
+        except InternalError as e:
+            raise InternalError(f"IR check after {phase} failed in {f.name}: {e}") from None
+
+
+def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool) -> None:
+    defined = set(visible)
+
+    def use(t: ir.Temp, where: object) -> None:
+        if t not in defined:
+            raise InternalError(f"t{t.id} used before its definition in {where}")
+
+    def define(t: ir.Temp) -> None:
+        if t in defined:
+            raise InternalError(f"t{t.id} defined twice")
+        defined.add(t)
+
+    for s in body:
+        match s:
+            case ir.If(cond=c, then=t, other=o, phis=phis):
+                use(c, "if")
+                _check_body(t, defined, in_method)
+                _check_body(o, defined, in_method)
+                then_defs = _defs(t) | defined
+                other_defs = _defs(o) | defined
+                for p in phis:
+                    if p.then not in then_defs or p.other not in other_defs:
+                        raise InternalError(f"phi t{p.dst.id} has an operand from outside its branch")
+                    define(p.dst)
+            case ir.Loop(var=v, lo=lo, hi=hi, body=b):
+                use(lo, "loop")
+                use(hi, "loop")
+                _check_body(b, defined | {v}, in_method)
+            case ir.Exit(kind=k):
+                if not in_method:
+                    raise InternalError(f"'{k}' outside a strand method")
+            case _:
+                for t in ir.uses(s):
+                    use(t, type(s).__name__)
+                if isinstance(s, ir.Let | ir.GetSlot):
+                    define(s.dst)
+
+
+def _defs(body: ir.Body) -> set[ir.Temp]:
+    out = set()
+    for s in body:
+        if isinstance(s, ir.Let | ir.GetSlot):
+            out.add(s.dst)
+        elif isinstance(s, ir.If):
+            out.update(p.dst for p in s.phis)
+    return out
+
+
+def _check_stage(s: ir.Stmt, phase: str) -> None:
+    if not isinstance(s, ir.Let):
+        return
+    if phase == "low":
+        if s.op not in LOW_OPS:
+            raise InternalError(f"op '{s.op}' is not a LowIR op")
+        return
+    if s.op != "ein":
+        return
+    e: E.Ein = s.attr("ein")
+    if len(e.params) != len(s.args):
+        raise InternalError(f"t{s.dst.id}: EIN has {len(e.params)} params but {len(s.args)} arguments")
+    if phase == "high-normalize" and not isinstance(s.dst.ty, FieldTy):
+        bad = E.normal_form_violations(e) + [
+            type(t).__name__ for t in walk_term(e.body) if isinstance(t, E.Field | E.Apply)]
+        if any(isinstance(p, E.FldParam) for p in e.params):
+            bad.append("field parameter")
+        if bad:
+            raise InternalError(f"t{s.dst.id} is not in normal form: {bad}")
+    if phase == "mid":
+        for t in walk_term(e.body):
+            if isinstance(t, E.Probe | E.Field | E.Conv | E.Apply | E.Lift):
+                raise InternalError(f"t{s.dst.id}: {type(t).__name__} survived probe expansion")
