@@ -514,6 +514,10 @@ class Program:
     version: str  # "1.0" or "2.0"
     decls: tuple[Decl, ...]
     path: str = field(default="")
+    # typed tree: properties the checker recorded (reference-semantics §1.1), e.g.
+    # HasInputs StrandArray StrandsMayDie NewStrands StrandCommunication GlobalUpdate
+    # GlobalReduce KillAll StabilizeAll HasStartMethod NeedsBSP
+    props: frozenset[str] = field(default=frozenset())
 
     @property
     def strands(self) -> tuple[StrandDecl, ...]:

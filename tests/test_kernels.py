@@ -129,7 +129,7 @@ def test_derivative_is_exact_and_cached() -> None:
 @pytest.mark.parametrize("name", sorted(REFERENCE))
 def test_numpy_eval_matches_exact_values(name: str) -> None:
     k = KERNELS[name]
-    xs = [Q(i, 5) - k.support - 1 for i in range(0, 10 * (k.support + 1) + 1)]
+    xs = [Q(i, 5) - k.support - 1 for i in range(10 * (k.support + 1) + 1)]
     for n in range(3):
         got = k.eval(np.array([float(x) for x in xs]), n)
         want = [float(k.value(x, n)) for x in xs]

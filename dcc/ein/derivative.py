@@ -16,7 +16,22 @@ from fractions import Fraction
 from .build import add, neg, num, prod
 from .rulebook import rule
 from .terms import (
-    ONE, ZERO, Add, Apply, Clamp, Conv, Div, Field, Neg, Op1, PowInt, Prod, Sub, Sum, Term, V,
+    ONE,
+    ZERO,
+    Add,
+    Apply,
+    Clamp,
+    Conv,
+    Div,
+    Field,
+    Neg,
+    Op1,
+    PowInt,
+    Prod,
+    Sub,
+    Sum,
+    Term,
+    V,
 )
 from .traverse import rename_binders, varies
 

@@ -39,8 +39,34 @@ import numpy as np
 
 from ..kernels import Kernel
 from .terms import (
-    Add, Apply, C, Clamp, Const, Conv, Delta, Div, Ein, Eps2, Epsilon, Field, FldParam, ImgParam,
-    Index, KrnParam, Lift, Neg, Op1, Param, PowInt, Probe, Prod, Sub, Sum, TenParam, Tensor, Term,
+    Add,
+    Apply,
+    C,
+    Clamp,
+    Const,
+    Conv,
+    Delta,
+    Div,
+    Ein,
+    Eps2,
+    Epsilon,
+    Field,
+    FldParam,
+    ImgParam,
+    Index,
+    KrnParam,
+    Lift,
+    Neg,
+    Op1,
+    Param,
+    PowInt,
+    Probe,
+    Prod,
+    Sub,
+    Sum,
+    TenParam,
+    Tensor,
+    Term,
 )
 from .traverse import free_vars, walk
 
@@ -136,8 +162,8 @@ class _Evaluator:
         return val
 
     def _eval(self, t: Term, env: dict[int, int], point: int | None) -> Any:
-        ix = lambda alpha: tuple(_resolve(a, env) for a in alpha)  # noqa: E731
-        ev = lambda e: self.term(e, env, point)  # noqa: E731
+        ix = lambda alpha: tuple(_resolve(a, env) for a in alpha)
+        ev = lambda e: self.term(e, env, point)
         match t:
             case Const(v):
                 return float(v)

@@ -6,7 +6,8 @@ Each round rewrites innermost-first: a node's children are normalised, then the
 rules registered for its class (`rulebook.RULES`, from rules_algebra, rules_sums,
 derivative, rules_probe) are tried in order; when one fires, its result is
 normalised again. Rounds repeat until the term is unchanged (`==`), at most
-`max_rounds` (50) times. Rule hits are counted in `stats`.
+`max_rounds` (50) times. Rule hits are counted in `stats` under the rule's
+name, with "rounds" (and "round-cap" if the cap was reached).
 
 Normal-form guarantee (the compiler relies on it; `normal_form_violations`
 checks it):
@@ -35,11 +36,11 @@ from dataclasses import replace
 
 from . import derivative, rules_algebra, rules_probe, rules_sums  # noqa: F401  (register rules)
 from .rulebook import RULES
-from .terms import Add, Apply, Conv, Ein, Field, Neg, Probe, Prod, Sub, Sum, Term
+from .terms import Add, Apply, Conv, Div, Ein, Field, Neg, Probe, Prod, Sub, Sum, Term
 from .traverse import map_children, mentions, walk
 
 MAX_ROUNDS = 50
-MAX_STEPS = 100_000  # rule firings at one node before we call it a rule cycle
+MAX_STEPS = 10_000  # rule firings at one node before we call it a rule cycle
 
 
 class _Rewriter:
@@ -124,6 +125,10 @@ def normal_form_violations(t: Term | Ein) -> list[str]:
                 out.append("Sum not pushed into a product")
             case Sub():
                 out.append("Sub")
+            case Neg(Neg()) | Div(Neg(), _) | Div(_, Neg()):
+                out.append(f"Neg nested in {type(x).__name__}")
+            case Prod(ts) if any(isinstance(f, Neg) for f in ts):
+                out.append("Neg nested in Prod")
             case Add(ts) | Prod(ts) if len(ts) < 2 or any(type(c) is type(x) for c in ts):
                 out.append(f"{type(x).__name__} not flat")
     return out

@@ -19,10 +19,37 @@ references carry their kind letter: T tensor, F field, V image, H kernel.
 from __future__ import annotations
 
 from fractions import Fraction
+from typing import ClassVar
 
 from .terms import (
-    Add, Apply, C, Clamp, Const, Conv, Delta, Div, Ein, Eps2, Epsilon, Field, FldParam, ImgParam,
-    Index, KrnParam, Lift, Neg, Op1, Param, PowInt, Probe, Prod, Sub, Sum, TenParam, Tensor, Term,
+    Add,
+    Apply,
+    C,
+    Clamp,
+    Const,
+    Conv,
+    Delta,
+    Div,
+    Ein,
+    Eps2,
+    Epsilon,
+    Field,
+    FldParam,
+    ImgParam,
+    Index,
+    KrnParam,
+    Lift,
+    Neg,
+    Op1,
+    Param,
+    PowInt,
+    Probe,
+    Prod,
+    Sub,
+    Sum,
+    TenParam,
+    Tensor,
+    Term,
 )
 
 ADD, MUL, UNARY, POW, ATOM = 1, 2, 3, 4, 5
@@ -103,7 +130,7 @@ class Style:
         return f"lam({', '.join(params)}) <{body}>_[{','.join(map(str, index))}]"
 
     def param(self, k: int, p: Param) -> str:
-        shape = lambda s: "[" + ",".join(map(str, s)) + "]"  # noqa: E731
+        shape = lambda s: "[" + ",".join(map(str, s)) + "]"
         match p:
             case TenParam(s, subst):
                 return f"T{k}{'' if subst else '!'}{shape(s)}"
@@ -115,8 +142,8 @@ class Style:
                 return f"H{k}"
         raise TypeError(p)
 
-    OPS = {"add": "+", "sub": "-", "mul": "*"}
-    PAREN_DIV = True  # whether Div operands need parentheses at MUL level
+    OPS: ClassVar[dict[str, str]] = {"add": "+", "sub": "-", "mul": "*"}
+    PAREN_DIV: ClassVar[bool] = True  # whether Div operands need parentheses at MUL level
 
 
 class UnicodeStyle(Style):
@@ -153,6 +180,12 @@ class UnicodeStyle(Style):
 
     def ein(self, params: list[str], body: str, index: tuple) -> str:
         return f"λ({','.join(params)})⟨{body}⟩_{{{','.join(map(str, index))}}}"
+
+    def param(self, k: int, p: Param) -> str:
+        if isinstance(p, KrnParam):
+            return f"H{k}"
+        kind = {TenParam: "T", FldParam: "F", ImgParam: "V"}[type(p)]
+        return f"{kind}{k}[{','.join(map(str, p.shape))}]"
 
 
 class LatexStyle(Style):
@@ -217,16 +250,22 @@ class LatexStyle(Style):
     def probe(self, e: str, pos: int) -> str:
         return f"\\left.{e}\\right|_{{T_{{{pos}}}}}"
 
+    def param(self, k: int, p: Param) -> str:
+        if isinstance(p, KrnParam):
+            return f"H_{{{k}}}"
+        kind = {TenParam: "T", FldParam: "F", ImgParam: "V"}[type(p)]
+        return f"{kind}_{{{k}}}[{','.join(map(str, p.shape))}]"
+
     def ein(self, params: list[str], body: str, index: tuple) -> str:
         return f"\\lambda({', '.join(params)})\\langle {body} \\rangle_{{{','.join(map(str, index))}}}"
 
-    OPS = {"add": "+", "sub": "-", "mul": "\\,"}
-    PAREN_DIV = False
+    OPS: ClassVar[dict[str, str]] = {"add": "+", "sub": "-", "mul": "\\,"}
+    PAREN_DIV: ClassVar[bool] = False
 
 
 def _render(t: Term, st: Style) -> str:
     """t in style st, parenthesising by operator level."""
-    r = lambda e: _render(e, st)  # noqa: E731
+    r = lambda e: _render(e, st)
 
     def at(e: Term, need: int) -> str:
         s = r(e)

@@ -17,11 +17,30 @@ from fractions import Fraction
 from itertools import combinations
 
 from .build import add, div, factors, neg, num, prod, split_coef, with_coef
-from .terms import (
-    ONE, ZERO, Add, C, Clamp, Const, Conv, Delta, Div, Eps2, Epsilon, Field, Neg, Op1, PowInt,
-    Probe, Prod, Sub, Tensor, Term, V,
-)
 from .rulebook import rule
+from .terms import (
+    ONE,
+    ZERO,
+    Add,
+    C,
+    Clamp,
+    Const,
+    Conv,
+    Delta,
+    Div,
+    Eps2,
+    Epsilon,
+    Field,
+    Neg,
+    Op1,
+    PowInt,
+    Probe,
+    Prod,
+    Sub,
+    Tensor,
+    Term,
+    V,
+)
 from .traverse import own_indices, sort_key
 
 # ---- Add ---------------------------------------------------------------------------------

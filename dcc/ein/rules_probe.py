@@ -26,7 +26,7 @@ def probe_static(t: Probe) -> Term | None:
 @rule(Probe)
 def probe_distribute(t: Probe) -> Term | None:
     """Probe(f(a, b..), x) = f(Probe(a, x), Probe(b, x)..) for pointwise f and Σ."""
-    p = lambda e: Probe(e, t.pos)  # noqa: E731
+    p = lambda e: Probe(e, t.pos)
     match t.e:
         case Add(ts):
             return Add(tuple(p(e) for e in ts))

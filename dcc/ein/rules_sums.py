@@ -13,10 +13,25 @@ contraction with the antisymmetric ε vanishes).
 from __future__ import annotations
 
 from .build import add, neg, num, prod
-from .rules_algebra import rotate_first
 from .rulebook import rule
+from .rules_algebra import rotate_first
 from .terms import (
-    ZERO, Add, Apply, C, Conv, Delta, Div, Eps2, Epsilon, Field, Neg, Probe, Prod, Sum, Term, V,
+    ZERO,
+    Add,
+    Apply,
+    C,
+    Conv,
+    Delta,
+    Div,
+    Eps2,
+    Epsilon,
+    Field,
+    Neg,
+    Probe,
+    Prod,
+    Sum,
+    Term,
+    V,
 )
 from .traverse import fresh_var, mentions, rename_all_binders, subst_index
 

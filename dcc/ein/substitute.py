@@ -20,9 +20,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .terms import Ein, Field, FldParam, Lift, Probe, TenParam, Tensor, Term
+from .terms import Ein, Field, FldParam, ImgParam, Lift, Probe, TenParam, Tensor, Term
 from .traverse import (
-    fresh_var, is_field_term, map_children, map_params, rename_all_binders, subst_index,
+    fresh_var,
+    is_field_term,
+    map_children,
+    map_params,
+    rename_all_binders,
+    subst_index,
 )
 
 
@@ -68,8 +73,10 @@ def _check(outer: Ein, pos: int, inner: Ein) -> TenParam | FldParam:
                 raise ValueError(f"substitute: parameter {pos} is not substitutable")
             if is_field_term(inner.body):
                 raise ValueError(f"substitute: field-valued argument for tensor parameter {pos}")
-        case FldParam(_, shape):
-            pass
+        case FldParam(dim, shape):
+            dims = {q.dim for q in inner.params if isinstance(q, (FldParam, ImgParam))}
+            if dims - {dim}:
+                raise ValueError(f"substitute: a {sorted(dims)}-D field for {dim}-D field parameter {pos}")
         case _:
             raise ValueError(f"substitute: cannot substitute into {type(param).__name__} {pos}")
     if tuple(shape) != tuple(inner.index):

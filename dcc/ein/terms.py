@@ -57,8 +57,12 @@ def node(cls: type) -> type:
             return False
         return all(getattr(self, n) == getattr(other, n) for n in names)
 
+    def __reduce__(self: Any) -> tuple:
+        return (cls, tuple(getattr(self, n) for n in names))  # the cached hash is not pickled
+
     cls.__hash__ = __hash__
     cls.__eq__ = __eq__
+    cls.__reduce__ = __reduce__
     return cls
 
 

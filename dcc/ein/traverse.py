@@ -12,8 +12,28 @@ from collections.abc import Callable, Iterator, Mapping
 from functools import lru_cache
 
 from .terms import (
-    Add, Apply, C, Clamp, Const, Conv, Delta, Div, Eps2, Epsilon, Field, Index, Lift, Neg,
-    Op1, PowInt, Probe, Prod, Sub, Sum, Tensor, Term, V,
+    Add,
+    Apply,
+    C,
+    Clamp,
+    Conv,
+    Delta,
+    Div,
+    Eps2,
+    Epsilon,
+    Field,
+    Index,
+    Lift,
+    Neg,
+    Op1,
+    PowInt,
+    Probe,
+    Prod,
+    Sub,
+    Sum,
+    Tensor,
+    Term,
+    V,
 )
 
 
@@ -257,7 +277,3 @@ def is_field_term(t: Term) -> bool:
             return False
     return any(is_field_term(k) for k in children(t))
 
-
-def is_const(t: Term, value: int | None = None) -> bool:
-    """Whether t is a Const (with the given value, if any)."""
-    return isinstance(t, Const) and (value is None or t.value == value)

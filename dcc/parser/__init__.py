@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from lark import Lark
+from lark import Lark, Token
 from lark.exceptions import UnexpectedInput
 
 from dcc import ast as A
@@ -26,6 +26,7 @@ __all__ = ["parse", "parse_file", "grammar_path"]
 _ROOT = Path(__file__).resolve().parents[2]
 _parser: Lark | None = None
 _terminals: dict[str, str] = {}
+_keywords: dict[str, str] = {}
 
 
 def grammar_path() -> Path:
@@ -42,11 +43,23 @@ def _get_parser() -> Lark:
     if _parser is None:
         _parser = Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr",
                        lexer="contextual", keep_all_tokens=True, transformer=AstBuilder(),
-                       cache=True, maybe_placeholders=False)
+                       cache=True, maybe_placeholders=False,
+                       lexer_callbacks={"NAME": _reserved})
         for t in _parser.terminals:
             if t.pattern.type == "str":
                 _terminals[t.name] = t.pattern.value
+                if t.pattern.value.isidentifier():
+                    _keywords[t.pattern.value] = t.name
     return _parser
+
+
+def _reserved(tok: Token) -> Token:
+    """A keyword is never an identifier, even where the contextual lexer would
+    accept one (so `real update = 1;` reports 'update', not a later token)."""
+    kw = _keywords.get(tok.value)
+    if kw is not None:
+        tok.type = kw
+    return tok
 
 
 def parse(text: str, path: str = "<input>") -> A.Program:

@@ -10,7 +10,7 @@ No parse tree is ever built.  Glyph variants are canonicalised here: `⋅` is
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from lark import Token, Transformer
 
@@ -134,7 +134,8 @@ class AstBuilder(Transformer):
         return A.GlobalDecl(cover(c), c[1], c[2].value, after(c, "="), is_const=True)
 
     def func_decl(self, c: list) -> A.FuncDecl:
-        return A.FuncDecl(cover(c), c[1], c[2].value, items(c), c[-1])
+        body = c[-1]
+        return A.FuncDecl(cover(c), c[1], c[2].value, items(c[:-1]), body.items[0])
 
     def ret_type(self, c: list) -> A.TypeExpr:
         return c[0]
@@ -142,11 +143,11 @@ class AstBuilder(Transformer):
     def bare_tensor(self, c: list) -> A.TypeExpr:
         return A.TypeExpr(tspan(c[0]), "tensor", shape=None)
 
-    def expr_body(self, c: list) -> A.Expr:
-        return c[1]
+    def expr_body(self, c: list) -> Items:
+        return Items(cover(c), (c[1],))
 
-    def block_body(self, c: list) -> A.Block:
-        return c[0]
+    def block_body(self, c: list) -> Items:
+        return Items(cover(c), (c[0],))
 
     def params(self, c: list) -> Items:
         return Items(cover(c), tuple(nodes(c)))
@@ -346,7 +347,7 @@ class AstBuilder(Transformer):
         return build(c[1].value)
 
     def paren(self, c: list) -> A.Expr:
-        return c[1]
+        return replace(c[1], span=cover(c))  # the caret covers the parentheses
 
     def tensor_cons(self, c: list) -> A.TensorCons:
         return A.TensorCons(cover(c), tuple(nodes(c)))

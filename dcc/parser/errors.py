@@ -23,34 +23,35 @@ _FRIENDLY = {
     "ADD_OP": "'+'", "MUL_OP": "'*'", "PREFIX_OP": "'-'", "OUTPUT": "'output'", "PI": "'π'",
     "INF": "'∞'", "$END": "end of input",
 }
-_EXPR_START = {"NAME", "INT", "REAL", "STRING", "LPAR", "LSQB", "LBRACE", "VBAR", "PREFIX_OP",
-               "TRUE", "FALSE", "PI", "INF", "NAN", "IDENTITY", "ZEROS", "REAL", "IMAGE", "LOAD",
-               "LOAD_IMAGE", "LOAD_SEQUENCE", "DIFF_OP"}
-_TYPE_START = {"TENSOR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4", "BOOL", "INT", "STRING",
-               "FIELD", "IMAGE", "KERNEL"}
-_STMT_START = {"IF", "FOREACH", "RETURN", "PRINT", "NEW", "DIE", "CONTINUE"}
-_OPERATORS = {"CMP_OP", "ADD_OP", "MUL_OP", "CIRCUMFLEX", "OROR", "AMPAMP", "IF", "LPAR", "LSQB",
-              "DOT", "LBRACE", "__ANON_0"}
+_EXPR_START = {"NAME", "INT", "REAL", "STRING", "π", "∞", "PREFIX_OP", "DIFF_OP", "(", "[",
+               "{", "|", "true", "false", "nan", "identity", "zeros", "real", "image", "load",
+               "load_image", "load_sequence"}
+_TYPE_START = {"tensor", "vec2", "vec3", "vec4", "mat2", "mat3", "mat4", "bool", "int", "real",
+               "string", "field", "image", "kernel"}
+_STMT_START = {"if", "foreach", "return", "print", "new", "die", "continue", "stabilize"}
+_OPERATORS = {"CMP_OP", "ADD_OP", "MUL_OP", "||", "&&", "^", ".", "#", "if", "(", "[", "{"}
+_FIRST = ["';'", "')'", "']'", "'}'", "','", "'='", "'|'"]
 
 
 def _describe_expected(names: set[str], terminals: dict[str, str]) -> str:
-    names = set(names)
+    """`names` (Lark terminal names) as words: "';' or ')'", "an expression" ..."""
+    keys = {terminals.get(n, n) for n in names}
     words: list[str] = []
-    if {"IF", "FOREACH", "RETURN"} <= names:
+    if {"if", "foreach", "return"} <= keys:
         words.append("a statement")
-        names -= _STMT_START | _TYPE_START | _EXPR_START | {"STABILIZE", "NAME"}
-    if len(names & _TYPE_START) >= 4:
+        keys -= _STMT_START | _TYPE_START | _EXPR_START
+    if len(keys & _TYPE_START) >= 4:
         words.append("a type")
-        names -= _TYPE_START
-    if {"NAME", "INT", "LPAR"} <= names:
+        keys -= _TYPE_START
+    if {"NAME", "INT", "("} <= keys:
         words.append("an expression")
-        names -= _EXPR_START
-    rest = names - _OPERATORS
+        keys -= _EXPR_START
+    rest = keys - _OPERATORS
     if rest or words:
-        names = rest
-    for n in sorted(names, key=_order):
-        words.append(_show_terminal(n, terminals))
-    words = list(dict.fromkeys(words))
+        keys = rest
+    shown = sorted((_show_key(k) for k in keys), key=lambda w: (
+        _FIRST.index(w) if w in _FIRST else len(_FIRST), w))
+    words = list(dict.fromkeys(words + shown))
     if not words:
         return "something else"
     if len(words) > 6:
@@ -58,16 +59,8 @@ def _describe_expected(names: set[str], terminals: dict[str, str]) -> str:
     return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
 
 
-def _order(name: str) -> tuple[int, str]:
-    first = ["SEMICOLON", "RPAR", "RSQB", "RBRACE", "COMMA", "EQUAL", "VBAR"]
-    return (first.index(name) if name in first else len(first), name)
-
-
-def _show_terminal(name: str, terminals: dict[str, str]) -> str:
-    if name in _FRIENDLY:
-        return _FRIENDLY[name]
-    lit = terminals.get(name)
-    return f"'{lit}'" if lit is not None else name.lower()
+def _show_key(key: str) -> str:
+    return _FRIENDLY.get(key, f"'{key}'")
 
 
 def _show_token(tok: Token) -> str:
@@ -85,7 +78,6 @@ def _show_token(tok: Token) -> str:
 def _context(stack: list) -> str:
     """What the parser had just read, from the top of its value stack."""
     vals = [v for v in stack if not isinstance(v, Marker)]
-    kws = [v.value for v in vals if isinstance(v, Token)]
 
     def last_kw(*words: str) -> str | None:
         for v in reversed(vals):
@@ -101,7 +93,9 @@ def _context(stack: list) -> str:
     if isinstance(top, (A.Stabilize, A.Die, A.Continue)):
         return ""
     kw = last_kw("return", "print", "new", "input", "function", "initially", "die", "stabilize",
-                 "continue", "create_array", "create_collection", "const")
+                 "continue", "create_array", "create_collection", "const", "foreach")
+    if kw == "foreach":
+        return " in 'foreach'"
     if kw in ("die", "stabilize", "continue"):
         return f" after '{kw}'"
     if kw == "return":
@@ -124,7 +118,6 @@ def _context(stack: list) -> str:
         if isinstance(v, (A.Block, A.Stmt.__args__, Items)) or (isinstance(v, Token)
                                                                 and v.value in ("{", "}", ";")):
             break
-    del kws
     return ""
 
 
@@ -146,14 +139,21 @@ def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> Co
     tok = e.token
     if comment is not None and (tok.type == "$END" or comment <= _offset(text, tok.line, tok.column)):
         return _at_offset(text, comment, 2, "unterminated comment (missing '*/')")
-    stack = []
+    stack: list = []
+    names = set(e.expected or e.accepts or ())
     ip = getattr(e, "interactive_parser", None)
     if ip is not None:
         stack = list(ip.parser_state.value_stack)
-    expected = _describe_expected(set(e.expected or e.accepts or ()), terminals)
+        try:
+            names = set(ip.accepts()) or names  # exact, unlike LALR's merged lookaheads
+        except Exception:  # noqa: BLE001 - fall back to Lark's own set
+            pass
+    expected = _describe_expected(names, terminals)
     ctx = _context(stack)
     if tok.type == "$END":
         span = _end_span(text)
+        if tok.end_line and tok.end_column:
+            span = Span(tok.end_line, tok.end_column, tok.end_line, tok.end_column + 1)
         return CompileError(Diagnostic(span, f"unexpected end of input: expected {expected}{ctx}",
                                        "error", "E002"))
     span = Span(tok.line, tok.column, tok.end_line or tok.line,

@@ -11,8 +11,8 @@
  *       c = 1/sqrt(t^2 + 1),  s = t c,  tau = s / (1 + c)
  *     the updates a_pp -= t a_pq, a_qq += t a_pq and the rotated rows use
  *     the numerically stable forms of Rutishauser (Numerical Recipes 11.1);
- *   - sweeps over all (p,q) repeat until the off-diagonal part is zero
- *     (convergence is quadratic: 4-6 sweeps in double).
+ *   - sweeps over all (p,q) repeat until no entry needs a rotation
+ *     (convergence is quadratic: 3-5 sweeps in double).
  * Jacobi is backward stable, so every eigenvalue is accurate to a few ulps
  * of the matrix norm and the eigenvectors are orthonormal to working
  * precision, repeated roots included.  The work is done in double even when
@@ -53,32 +53,37 @@ static void rotate(int n, double a[3][3], double v[3][3], int p, int q)
 }
 
 /* Diagonalizes the symmetric n x n matrix a in place; v (if not NULL)
- * accumulates the rotations, so its columns are the eigenvectors. */
+ * accumulates the rotations, so its columns are the eigenvectors.  The
+ * matrix is scaled so its largest entry is about 1: an off-diagonal entry
+ * below NEGLIGIBLE perturbs the eigenvalues by far less than an ulp of the
+ * norm, and entries negligible next to both diagonal entries (the test of
+ * Numerical Recipes) are dropped as well. */
+#define NEGLIGIBLE 0x1p-64
 static void jacobi(int n, double a[3][3], double v[3][3])
 {
   for (int sweep = 0; sweep < MAX_SWEEPS; sweep++) {
-    double off = 0.0;
-    for (int p = 0; p < n; p++)
-      for (int q = p + 1; q < n; q++)
-        off += fabs(a[p][q]);
-    if (off == 0.0 || isnan(off))
-      return;
+    int rotated = 0;
     for (int p = 0; p < n; p++) {
       for (int q = p + 1; q < n; q++) {
         double g = 100.0 * fabs(a[p][q]);
-        /* after a few sweeps, drop entries negligible next to both diagonals */
-        if (sweep > 3 && fabs(a[p][p]) + g == fabs(a[p][p]) && fabs(a[q][q]) + g == fabs(a[q][q]))
+        if (fabs(a[p][q]) < NEGLIGIBLE ||
+            (fabs(a[p][p]) + g == fabs(a[p][p]) && fabs(a[q][q]) + g == fabs(a[q][q]))) {
           a[p][q] = a[q][p] = 0.0;
-        else if (a[p][q] != 0.0)
+        } else {
           rotate(n, a, v, p, q);
+          rotated = 1;
+        }
       }
     }
+    if (!rotated)
+      return;
   }
 }
 
 /* Loads the upper triangle of m (row-major n x n) as a full symmetric
- * matrix scaled by 2^-e; returns e, the exponent of the largest entry. */
-static int load_scaled(int n, const dcc_real *m, double a[3][3])
+ * matrix scaled by 2^-e, where e is the exponent of the largest entry
+ * (an exact scaling); returns 2^e. */
+static double load_scaled(int n, const dcc_real *m, double a[3][3])
 {
   double big = 0.0;
   for (int i = 0; i < n; i++)
@@ -87,10 +92,11 @@ static int load_scaled(int n, const dcc_real *m, double a[3][3])
   int e = 0;
   if (big > 0.0 && isfinite(big))
     frexp(big, &e);
+  double down = ldexp(1.0, -e); /* inexact below 2^-1000: fall back to ldexp */
   for (int i = 0; i < n; i++)
     for (int j = i; j < n; j++)
-      a[i][j] = a[j][i] = ldexp((double)m[n * i + j], -e);
-  return e;
+      a[i][j] = a[j][i] = e >= -1000 ? (double)m[n * i + j] * down : ldexp((double)m[n * i + j], -e);
+  return ldexp(1.0, e);
 }
 
 /* Order of the eigenvalues d[0..n), descending. */
@@ -122,14 +128,14 @@ static void orient(int n, double *e)
 static void eigen(int n, const dcc_real *m, dcc_real *evals, dcc_real *vecs)
 {
   double a[3][3], v[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, d[3], e[3][3];
-  int scale = load_scaled(n, m, a);
+  double scale = load_scaled(n, m, a);
   jacobi(n, a, vecs ? v : NULL);
   for (int i = 0; i < n; i++)
     d[i] = a[i][i];
   int order[3];
   sort_desc(n, d, order);
   for (int i = 0; i < n; i++)
-    evals[i] = (dcc_real)ldexp(d[order[i]], scale);
+    evals[i] = (dcc_real)(d[order[i]] * scale);
   if (!vecs)
     return;
   for (int i = 0; i < n; i++)

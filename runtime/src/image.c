@@ -184,7 +184,7 @@ static int set_world_to_index(const nrrd_ctx *c, const nrrd_header *h, const axi
   for (int i = 0; i < 3; i++) {
     double t = 0.0;
     for (int j = 0; j < 3; j++) {
-      double m = (i < d && j < d) ? M[i][j] : (i == j);
+      double m = (i < d && j < d) ? M[i][j] + 0.0 : (i == j); /* + 0.0: no -0 */
       img->w2i[3 * i + j] = (dcc_real)m;
       img->w2i_MT[3 * j + i] = (dcc_real)m;
       if (i < d && j < d)

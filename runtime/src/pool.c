@@ -64,8 +64,8 @@ static void *worker_main(void *arg)
 {
   worker_arg *w = arg;
   dcc_pool *p = w->pool;
+  unsigned seen = 0; /* jobs are numbered from 1; job 1 may start before we run */
   pthread_mutex_lock(&p->lock);
-  unsigned seen = p->generation;
   for (;;) {
     while (!p->shutdown && p->generation == seen)
       pthread_cond_wait(&p->wake, &p->lock);

@@ -24,13 +24,15 @@ int main(void)
 #ifdef DCC_DOUBLE
   EXPECT_PRINT("0.10000000000000001", dcc_print_real(f, 0.1));
   EXPECT_PRINT("0.33333333333333331", dcc_print_real(f, 1.0 / 3.0));
+  EXPECT_PRINT("10000000000", dcc_print_real(f, 1e10)); /* 11 digits: fixed */
+  EXPECT_PRINT("1e+20", dcc_print_real(f, 1e20));
 #else
   EXPECT_PRINT("0.100000001", dcc_print_real(f, 0.1f));
   EXPECT_PRINT("0.333333343", dcc_print_real(f, 1.0f / 3.0f));
+  EXPECT_PRINT("1e+10", dcc_print_real(f, 1e10f)); /* more than 9 digits: exponent */
 #endif
   EXPECT_PRINT("1", dcc_print_real(f, 1));
   EXPECT_PRINT("-2.5", dcc_print_real(f, -2.5));
-  EXPECT_PRINT("1e+20", dcc_print_real(f, 1e20));
   EXPECT_PRINT("inf", dcc_print_real(f, (dcc_real)INFINITY));
   EXPECT_PRINT("true", dcc_print_bool(f, 1));
   EXPECT_PRINT("false", dcc_print_bool(f, 0));

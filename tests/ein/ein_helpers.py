@@ -2,14 +2,37 @@
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import numpy as np
 from hypothesis import strategies as st
 
 from dcc.ein import (
-    C, OP1_FUNCS, Add, Apply, Clamp, Const, Conv, Delta, Div, Ein, Eps2, Epsilon, Field, ImageValue,
-    Lift, Neg, Op1, PowInt, Probe, Prod, Sub, Sum, TenParam, Tensor, V, compose, evaluate, ops,
+    OP1_FUNCS,
+    Add,
+    Apply,
+    C,
+    Clamp,
+    Const,
+    Conv,
+    Delta,
+    Div,
+    Ein,
+    Eps2,
+    Epsilon,
+    Field,
+    ImageValue,
+    Lift,
+    Neg,
+    Op1,
+    PowInt,
+    Probe,
+    Prod,
+    Sub,
+    Sum,
+    Tensor,
+    V,
+    compose,
+    evaluate,
+    ops,
 )
 from dcc.kernels import KERNELS
 
@@ -27,9 +50,9 @@ def tensor_ein(draw, shape: tuple[int, ...], depth: int = 3) -> Ein:
     """A random composition of tensor templates with result `shape`."""
     if depth <= 0 or draw(st.integers(0, 4)) == 0:
         return leaf(shape)
-    sub = lambda s: tensor_ein(s, depth - 1)  # noqa: E731
+    sub = lambda s: tensor_ein(s, depth - 1)
     choices = _choices(shape)
-    name, arg_shapes, op = draw(st.sampled_from(choices))
+    _name, arg_shapes, op = draw(st.sampled_from(choices))
     args = [draw(sub(s)) if s is not None else None for s in arg_shapes]
     return compose(op, args)
 
@@ -167,6 +190,3 @@ def central_diff(ein: Ein, args: list, x: np.ndarray, h: float = 1e-5) -> np.nda
 def _pos(x: np.ndarray) -> np.ndarray:
     return x if len(x) > 1 else x[0]
 
-
-def frac(v: int | str) -> Fraction:
-    return Fraction(v)

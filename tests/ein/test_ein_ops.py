@@ -8,8 +8,25 @@ import numpy as np
 import pytest
 
 from dcc.ein import (
-    Add, C, Const, Conv, Ein, Field, FldParam, ImgParam, KrnParam, Probe, Prod, Sum, TenParam, Tensor, V,
-    compose, evaluate, normalize, ops, substitute,
+    Add,
+    C,
+    Const,
+    Conv,
+    Ein,
+    FldParam,
+    ImgParam,
+    KrnParam,
+    Probe,
+    Prod,
+    Sum,
+    TenParam,
+    Tensor,
+    V,
+    compose,
+    evaluate,
+    normalize,
+    ops,
+    substitute,
 )
 from dcc.ein.parser import parse_ein
 from dcc.ein.printer import to_text

@@ -2,19 +2,35 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 from ein_helpers import SHAPES, raw_terms, tensor_args, tensor_ein
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from dcc.ein import (
-    ONE, Add, Const, Div, Ein, Neg, Op1, PowInt, Prod, Sub, TenParam, Tensor, evaluate,
-    normal_form_violations, normalize,
+    ONE,
+    Add,
+    Const,
+    Div,
+    Ein,
+    Neg,
+    Op1,
+    PowInt,
+    Prod,
+    Sub,
+    TenParam,
+    Tensor,
+    check_ein,
+    evaluate,
+    normal_form_violations,
+    normalize,
 )
 from dcc.ein.parser import parse_ein, parse_term
 from dcc.ein.printer import to_latex, to_text, to_unicode
 
-PROPS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+PROPS = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _close(a: np.ndarray, b: np.ndarray) -> bool:
@@ -25,9 +41,10 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
 @PROPS
 @given(st.sampled_from(SHAPES).flatmap(lambda s: tensor_ein(s)), st.integers(0, 2**32 - 1))
 def test_normalize_tensor_eins(ein: Ein, seed: int) -> None:
+    assert check_ein(ein) == []
     norm = normalize(ein)
     assert normalize(norm) == norm
-    assert normal_form_violations(norm) == []
+    assert normal_form_violations(norm) == [] and check_ein(norm) == []
     args = tensor_args(ein, seed)
     before = evaluate(ein, args)
     assume(np.all(np.isfinite(before)) and np.max(np.abs(before), initial=0) < 1e6)
@@ -64,11 +81,12 @@ def test_normalize_scalar_arithmetic(body, seed: int) -> None:
     assert _close(before, evaluate(norm, args))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(raw_terms)
 def test_print_parse_round_trip_terms(t) -> None:
     assert parse_term(to_text(t)) == t
     assert to_unicode(t) and to_latex(t)
+    assert pickle.loads(pickle.dumps(t)) == t
 
 
 @PROPS

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from dcc.ein import normalize, normalize_term, normalize_with_stats, ops, compose
+from dcc.ein import compose, normalize, normalize_term, normalize_with_stats, ops
 from dcc.ein.parser import parse_ein, parse_term
 from dcc.ein.printer import to_text
 
@@ -131,9 +131,12 @@ RULES = [
     ("probe(sum[i1=0..2](conv(V0[i1], H1, []) * lift(T2[i1])), T3)",
      "sum[i1=0..2](T2[i1] * probe(conv(V0[i1], H1, []), T3))"),
     ("probe(D[i0](conv(V0, H1, []) * conv(V2, H3, [])), T4)",
-     "probe(conv(V0, H1, [i0]), T4) * probe(conv(V2, H3, []), T4)"
-     " + probe(conv(V0, H1, []), T4) * probe(conv(V2, H3, [i0]), T4)"),
+     ("probe(conv(V0, H1, [i0]), T4) * probe(conv(V2, H3, []), T4)"
+      " + probe(conv(V0, H1, []), T4) * probe(conv(V2, H3, [i0]), T4)")),
     ("probe(D[i0](F0), T1)", "probe(D[i0](F0), T1)"),
+    # binders are renamed rather than capture an index moved under them
+    ("D[i1](sum[i1=0..2](F0[i1]))", "sum[i2=0..2](D[i1](F0[i2]))"),
+    ("sum[i1=0..2](delta(i1,i2) * sum[i2=0..2](T0[i1,i2]))", "sum[i3=0..2](T0[i2,i3])"),
 ]
 
 
@@ -150,7 +153,7 @@ def test_ein_level_text_and_stats() -> None:
     out, stats = normalize_with_stats(src)
     assert out == parse_ein("lam(T0[3], T1[3]) <T0[i0] + T1[i0]>_[3]")
     assert stats["delta_reduce"] == 1 and stats["rounds"] >= 1
-    assert normalize(out) is out or normalize(out) == out
+    assert normalize(out) is out
 
 
 def test_curl_of_gradient_and_divergence_of_curl_vanish() -> None:
