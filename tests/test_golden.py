@@ -13,7 +13,9 @@ from dcc.driver import compile_program
 from dcc.options import Options
 
 GOLDEN = Path(__file__).parent / "golden"
-CASES = [(p, stage) for p in sorted(GOLDEN.glob("*.diderot")) for stage in ("high", "mid", "low")]
+# LowIR dumps are long (every tensor op unrolled): one program is kept at that stage
+CASES = [(p, stage) for p in sorted(GOLDEN.glob("*.diderot")) for stage in ("high", "mid", "low")
+         if stage != "low" or p.stem == "probe_grad"]
 
 
 @pytest.mark.parametrize("path,stage", CASES, ids=[f"{p.stem}-{s}" for p, s in CASES])

@@ -47,8 +47,12 @@ class Expander:
     counter: list[int]
     defs: dict[ir.Temp, ir.Stmt] = field(default_factory=dict)
     img_slots: dict[str, ir.Slot] = field(default_factory=dict)
+    canon: dict[ir.Temp, ir.Temp] = field(default_factory=dict)   # repeated image reads
 
     # ------------------------------------------------------------ helpers
+
+    def c(self, t: ir.Temp) -> ir.Temp:
+        return self.canon.get(t, t)
 
     def image_of(self, t: ir.Temp) -> tuple[ir.Temp, str]:
         d = self.defs.get(t)
@@ -76,17 +80,27 @@ class Expander:
     def stmt(self, s: ir.Stmt, b: ir.Builder, memo: dict) -> None:
         match s:
             case ir.Let(dst=d) if isinstance(d.ty, FieldTy | KernelTy) or s.op == "border":
-                self.defs[d] = s   # static: consumed by probes, never emitted
+                self.defs[d] = replace(s, args=tuple(self.c(a) for a in s.args))  # static, not emitted
             case ir.Let(op="ein"):
                 self.defs[s.dst] = s
                 self.expand_ein(s, b, memo)
             case ir.Let(op="inside"):
+                s = replace(s, args=tuple(self.c(a) for a in s.args))
                 self.defs[s.dst] = s
                 self.expand_inside(s, b, memo)
+            case ir.GetSlot(dst=d, slot=slot) if isinstance(slot.ty, ImageTy):
+                key = ("get", slot)
+                if key in memo:            # one read of an image per scope
+                    self.canon[d] = memo[key]
+                else:
+                    memo[key] = d
+                    self.defs[d] = s
+                    b.emit(s)
             case ir.GetSlot(dst=d):
                 self.defs[d] = s
                 b.emit(s)
             case ir.Let():
+                s = replace(s, args=tuple(self.c(a) for a in s.args))
                 self.defs[s.dst] = s
                 b.emit(s)
             case ir.If():
@@ -123,7 +137,9 @@ class Expander:
         key = ("get", slot)
         if key not in memo:
             t = b.temp(slot.ty)
-            b.emit(ir.GetSlot(t, slot))
+            g = ir.GetSlot(t, slot)
+            b.emit(g)
+            self.defs[t] = g
             memo[key] = t
         return memo[key]
 
@@ -134,7 +150,7 @@ class Expander:
             return
         e: E.Ein = s.attr("ein")
         facts = s.attr("facts") or frozenset()
-        args = list(s.args)
+        args = [self.c(a) for a in s.args]
         params = list(e.params)
         repl: dict[E.Term, E.Term] = {}
         for pr in _probes(e.body):

@@ -61,8 +61,8 @@ def run_probe(compile_program, tmp_path, vol, kernel, nderiv, double):
     center = vol.origin + np.array(vol.data.shape) @ vol.directions / 2
     exe = compile_program(probe_program(kernel, nderiv), double=double)
     org = center - np.array([0.3, 0.25, 0.2])
-    exe.run("-img", path, "-org", *org, "-step", 0.1, 0.1, 0.1,
-            "-o-x", "x.nrrd", "-o-v", "v.nrrd", "-o-g", "g.nrrd", "-o-h", "h.nrrd")
+    outs = [a for n in "xvgh"[:2 + nderiv] for a in (f"-o-{n}", f"{n}.nrrd")]
+    exe.run("-img", path, "-org", *org, "-step", 0.1, 0.1, 0.1, *outs)
     x = exe.output("x.nrrd").reshape(-1, 3).astype(np.float64)
     want = probe_derivs(data, M, t, kernel, x, max_deriv=nderiv)
     got = [exe.output("v.nrrd").reshape(-1)]
