@@ -75,10 +75,15 @@ class Phi:
 
 @dataclass(frozen=True, slots=True)
 class If:
+    """`exports` (LowIR) lists temps defined in a branch that are known to have
+    been computed on every path that continues after the If (the other branch
+    always exits), so later code may reuse them."""
+
     cond: Temp
     then: tuple[Stmt, ...]
     other: tuple[Stmt, ...]
     phis: tuple[Phi, ...] = ()
+    exports: tuple[Temp, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -272,7 +277,8 @@ def _dce(body: Body, live: set[Temp], pure: Callable[[Let], bool]) -> tuple[Body
                 other, lo = _dce(s.other, need_other, pure)
                 if not then and not other and not phis:
                     continue
-                s = replace(s, then=then, other=other, phis=phis)
+                exports = tuple(t for t in s.exports if t in live)
+                s = replace(s, then=then, other=other, phis=phis, exports=exports)
                 live |= lt | lo
             case Loop():
                 # loop bodies may read values defined by later iterations' slots only,

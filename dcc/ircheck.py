@@ -33,14 +33,15 @@ METHODS = {"update", "stabilize"}
 def check_module(mod: ir.Module, phase: str) -> None:
     for f in mod.funcs:
         try:
-            _check_body(f.body, set(f.params), f.name in METHODS)
+            _check_body(f.body, set(f.params), f.name in METHODS, set(f.params))
             for s in ir.walk(f.body):
                 _check_stage(s, phase)
         except InternalError as e:
             raise InternalError(f"IR check after {phase} failed in {f.name}: {e}") from None
 
 
-def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool) -> None:
+def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool, seen: set[ir.Temp]) -> None:
+    """`seen` accumulates every definition so far in program order (for If.exports)."""
     defined = set(visible)
 
     def use(t: ir.Temp, where: object) -> None:
@@ -48,26 +49,34 @@ def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool) -> None:
             raise InternalError(f"t{t.id} used before its definition in {where}")
 
     def define(t: ir.Temp) -> None:
-        if t in defined:
+        if t in defined or t in seen:
             raise InternalError(f"t{t.id} defined twice")
         defined.add(t)
+        seen.add(t)
 
     for s in body:
         match s:
-            case ir.If(cond=c, then=t, other=o, phis=phis):
+            case ir.If(cond=c, then=t, other=o, phis=phis, exports=ex):
                 use(c, "if")
-                _check_body(t, defined, in_method)
-                _check_body(o, defined, in_method)
+                _check_body(t, defined, in_method, seen)
+                _check_body(o, defined, in_method, seen)
                 then_defs = _defs(t) | defined
                 other_defs = _defs(o) | defined
                 for p in phis:
                     if p.then not in then_defs or p.other not in other_defs:
                         raise InternalError(f"phi t{p.dst.id} has an operand from outside its branch")
                     define(p.dst)
+                if ex and not (ir.always_exits(t) or ir.always_exits(o)):
+                    raise InternalError("an If exports values but neither branch always exits")
+                for x in ex:
+                    if x not in seen:
+                        raise InternalError(f"exported t{x.id} is not defined before the end of its If")
+                    defined.add(x)
             case ir.Loop(var=v, lo=lo, hi=hi, body=b):
                 use(lo, "loop")
                 use(hi, "loop")
-                _check_body(b, defined | {v}, in_method)
+                seen.add(v)
+                _check_body(b, defined | {v}, in_method, seen)
             case ir.Exit(kind=k):
                 if not in_method:
                     raise InternalError(f"'{k}' outside a strand method")

@@ -88,6 +88,19 @@ class FuncEmitter:
     kind: str                      # 'update', 'stabilize', 'init', 'plain', 'grid'
     consts: dict[ir.Temp, object] = field(default_factory=dict)
     locals: dict[str, object] = field(default_factory=dict)
+    # every temp is declared at the top of its function: values computed in a
+    # branch may be reused after it (If.exports), so C block scoping cannot follow
+    # the IR's; the zero initializers keep -Wmaybe-uninitialized quiet and cost nothing
+    decls: dict[str, str] = field(default_factory=dict)
+
+    def declare(self, t: ir.Temp, ctype_: str, n: int = 0) -> str:
+        name = self.name(t)
+        self.decls[name] = f"{ctype_} {name}[{n}];" if n else (
+            f"{ctype_}{name} = NULL;" if ctype_.endswith("*") else f"{ctype_} {name} = 0;")
+        return name
+
+    def temp_decls(self) -> list[C.CStmt]:
+        return [C.Line(d) for _, d in sorted(self.decls.items(), key=lambda kv: int(kv[0][1:]))]
 
     def name(self, t: ir.Temp) -> str:
         return f"t{t.id}"
@@ -102,31 +115,32 @@ class FuncEmitter:
         match s:
             case ir.Let(dst=d, op=op):
                 if op == "pack":
-                    vals = ", ".join(self.name(a) for a in s.args)
-                    return [C.Line(f"const dcc_real {self.name(d)}[{len(s.args)}] = {{{vals}}};")]
+                    t = self.declare(d, "dcc_real", len(s.args))
+                    return [C.Line(f"{t}[{i}] = {self.name(a)};") for i, a in enumerate(s.args)]
                 if op in ("eigen2", "eigen3"):
                     n = 2 if op == "eigen2" else 3
-                    t = self.name(d)
-                    return [C.Line(f"dcc_real {t}[{n + n * n}];"),
-                            C.Line(f"dcc_evecs{n}({self.name(s.args[0])}, {t}, {t} + {n});")]
+                    t = self.declare(d, "dcc_real", n + n * n)
+                    return [C.Line(f"dcc_evecs{n}({self.name(s.args[0])}, {t}, {t} + {n});")]
                 if op == "const":
                     self.consts[d] = s.attr("value")
-                return [C.Line(f"const {ctype(d.ty)} {self.name(d)} = {self.expr(s)};")]
+                return [C.Line(f"{self.declare(d, ctype(d.ty))} = {self.expr(s)};")]
             case ir.GetSlot(dst=d, slot=slot):
                 self.note_local(slot)
-                ty = "const dcc_image *" if isinstance(slot.ty, ImageTy) else f"const {ctype(d.ty)}"
+                ty = "const dcc_image *" if isinstance(slot.ty, ImageTy) else ctype(d.ty)
                 ref = "&" if isinstance(slot.ty, ImageTy) else ""
-                return [C.Line(f"{ty} {self.name(d)} = {ref}{slot_lvalue(slot)};")]
+                return [C.Line(f"{self.declare(d, ty)} = {ref}{slot_lvalue(slot)};")]
             case ir.SetSlot(slot=slot, value=v):
                 self.note_local(slot)
                 return [C.Line(f"{slot_lvalue(slot)} = {self.name(v)};")]
             case ir.If(cond=c, then=t, other=o, phis=phis):
-                decls = [C.Line(f"{ctype(p.dst.ty)} {self.name(p.dst)};") for p in phis]
+                for p in phis:
+                    self.declare(p.dst, ctype(p.dst.ty))
                 tb = self.body(t) + [C.Line(f"{self.name(p.dst)} = {self.name(p.then)};") for p in phis]
                 ob = self.body(o) + [C.Line(f"{self.name(p.dst)} = {self.name(p.other)};") for p in phis]
-                return decls + [C.IfStmt(self.name(c), C.Block(tuple(tb)), C.Block(tuple(ob)))]
+                return [C.IfStmt(self.name(c), C.Block(tuple(tb)), C.Block(tuple(ob)))]
             case ir.Loop(var=v, lo=lo, hi=hi, body=b):
-                head = f"dcc_int {self.name(v)} = {self.name(lo)}; {self.name(v)} <= {self.name(hi)}; {self.name(v)}++"
+                self.declare(v, "dcc_int")
+                head = f"{self.name(v)} = {self.name(lo)}; {self.name(v)} <= {self.name(hi)}; {self.name(v)}++"
                 return [C.ForStmt(head, C.Block(tuple(self.body(b))))]
             case ir.Exit(kind=k):
                 if self.kind != "update":
@@ -294,7 +308,7 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
         stmts = fe.body(f.body)
         if kind == "update":
             stmts.append(C.Line("return DCC_ACTIVE;"))
-        body = fe.local_decls() + stmts
+        body = fe.local_decls() + fe.temp_decls() + stmts
         unused = ["(void)G;"] + (["(void)self;"] if "self" in sig else []) + (["(void)out;"] if "out" in sig else [])
         parts.append(C.print_func(C.Func(sig, C.Block(tuple(C.Line(u) for u in unused) + tuple(body)))))
         parts.append("")

@@ -71,6 +71,7 @@ FN1 = {"sqrt": "rsqrt", "abs": "rabs", "sgn": "rsgn"}
 class Lowerer:
     def __init__(self, counter: list[int]):
         self.counter = counter
+        self.taken: dict[ir.Temp, tuple[bool, dict]] = {}
 
     # ------------------------------------------------------------ bodies
 
@@ -95,17 +96,7 @@ class Lowerer:
                 for cs, t in zip(component_slots(slot), env[v].elems):
                     lb.emit(ir.SetSlot(cs, t))
             case ir.If(cond=c, then=t, other=o, phis=phis):
-                bt, bo = lb.nested(), lb.nested()
-                et, eo = dict(env), dict(env)
-                self.body(t, et, bt)
-                self.body(o, eo, bo)
-                lphis = []
-                for p in phis:
-                    vt, vo = et[p.then], eo[p.other]
-                    dsts = tuple(lb.temp(x.ty) for x in vt.elems)
-                    lphis += [ir.Phi(dd, a, b) for dd, a, b in zip(dsts, vt.elems, vo.elems)]
-                    env[p.dst] = LV(vt.shape, dsts)
-                lb.emit(ir.If(env[c].elems[0], bt.body(), bo.body(), tuple(lphis)))
+                self.if_stmt(s, env, lb)
             case ir.Loop(var=v, lo=lo, hi=hi, body=b):
                 bb = lb.nested()
                 iv = bb.temp(INT)
@@ -121,6 +112,41 @@ class Lowerer:
                 lb.emit(ir.Print(tuple(t for a in args for t in self.print_items(env[a], lb))))
             case _:
                 raise InternalError(f"low: unexpected statement {s}")
+
+    def if_stmt(self, s: ir.If, env: dict, lb: LowBuilder) -> None:
+        """Lower an If.  When one branch always exits, every value the other branch
+        computed dominates the code after the If: its value-numbering entries are
+        merged into the enclosing scope (and exported), so e.g. ∇F(pos) computed
+        inside `if (!inside(pos, F) || |∇F(pos)| == 0) continue;` is reused later.
+        The same holds for a boolean phi φ(true, b) known false (or φ(b, false)
+        known true): the branch that produced b ran."""
+        bt, bo = lb.nested(), lb.nested()
+        et, eo = dict(env), dict(env)
+        self.body(s.then, et, bt)
+        self.body(s.other, eo, bo)
+        lphis = []
+        for p in s.phis:
+            vt, vo = et[p.then], eo[p.other]
+            dsts = tuple(lb.temp(x.ty) for x in vt.elems)
+            lphis += [ir.Phi(dd, a, b) for dd, a, b in zip(dsts, vt.elems, vo.elems)]
+            env[p.dst] = LV(vt.shape, dsts)
+            if p.dst.ty == BOOL:
+                if lb.consts.get(vt.elems[0]) is True:
+                    self.taken[dsts[0]] = (False, dict(bo.table.maps[0]))
+                elif lb.consts.get(vo.elems[0]) is False:
+                    self.taken[dsts[0]] = (True, dict(bt.table.maps[0]))
+        cond = env[s.cond].elems[0]
+        merged: dict = {}
+        for exits, other_tab, cond_value in ((s.then, bo, False), (s.other, bt, True)):
+            if ir.always_exits(exits):
+                merged.update(other_tab.table.maps[0])
+                known = self.taken.get(cond)
+                if known is not None and known[0] == cond_value:
+                    merged.update(known[1])
+        for k, v in merged.items():
+            lb.table.maps[0].setdefault(k, v)
+        exports = tuple(sorted(set(merged.values()), key=lambda t: t.id))
+        lb.emit(ir.If(cond, bt.body(), bo.body(), tuple(lphis), exports))
 
     def print_items(self, v: LV, lb: LowBuilder) -> list[ir.Temp]:
         """A tensor prints as [a,b,c] (nested for higher order)."""

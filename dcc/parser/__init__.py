@@ -21,7 +21,7 @@ from dcc.diagnostics import CompileError, Source
 from dcc.parser.build import AstBuilder
 from dcc.parser.errors import syntax_error
 
-__all__ = ["parse", "parse_file", "grammar_path"]
+__all__ = ["grammar_path", "parse", "parse_file"]
 
 _ROOT = Path(__file__).resolve().parents[2]
 _parser: Lark | None = None

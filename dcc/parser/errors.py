@@ -10,6 +10,8 @@ construct was just finished ("after declaration").
 
 from __future__ import annotations
 
+import contextlib
+
 from lark import Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
@@ -144,10 +146,8 @@ def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> Co
     ip = getattr(e, "interactive_parser", None)
     if ip is not None:
         stack = list(ip.parser_state.value_stack)
-        try:
+        with contextlib.suppress(Exception):  # fall back to Lark's own set
             names = set(ip.accepts()) or names  # exact, unlike LALR's merged lookaheads
-        except Exception:  # noqa: BLE001 - fall back to Lark's own set
-            pass
     expected = _describe_expected(names, terminals)
     ctx = _context(stack)
     if tok.type == "$END":

@@ -22,13 +22,23 @@ except those listed in `keep_real` (the scalar of `scale`/`div`).  With
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import Callable
+from functools import cache
 
 from dcc.types import (
-    BOOL, INT, REAL, STRING, BoolTy, FieldTy, ImageTy, IntTy, KernelTy, SeqTy, StringTy,
-    TensorTy, Type,
+    BOOL,
+    INT,
+    STRING,
+    BoolTy,
+    FieldTy,
+    ImageTy,
+    IntTy,
+    KernelTy,
+    SeqTy,
+    StringTy,
+    TensorTy,
+    Type,
 )
 
 KERNELS = {"tent": 0, "ctmr": 1, "bspln3": 2, "bspln5": 4, "c4hexic": 4, "c1tent": 1,
@@ -81,8 +91,6 @@ def _fn1(fn: str, fields: bool) -> list[Sig]:
 def _d23(b: dict) -> bool:
     return b["d"] in (2, 3)
 
-
-_ARITH = [S("T[σ]; T[σ]", "T[σ]", "{op}", fields=True)]
 
 BINOPS: dict[str, list[Sig]] = {
     "+": [S("int; int", "int", "iadd"), S("T[σ]; T[σ]", "T[σ]", "add", fields=True)],
@@ -163,7 +171,7 @@ SPECIAL = {"inside", "sphere"}
 Pat = tuple
 
 
-@lru_cache(maxsize=None)
+@cache
 def parse_pat(s: str) -> Pat:
     named = {"real": "T[]", "vec2": "T[2]", "vec3": "T[3]", "vec4": "T[4]"}
     s = named.get(s, s)
@@ -300,9 +308,9 @@ def try_sig(sig: Sig, args: list[Type], coerce: bool) -> Resolution | None:
             return None
         res = build(parse_pat(sig.result), b, None)
         assert isinstance(res, TensorTy)
-        k = _min_k([t.k for t in fld])
-        return Resolution(sig, FieldTy(k, dims.pop(), res.shape),
-                          tuple(c for _, c in flags), tuple(lift), None)
+        k, dim = _min_k([t.k for t in fld]), dims.pop()
+        return Resolution(sig, FieldTy(k, dim, res.shape), tuple(c for _, c in flags),
+                          tuple(lift), dim)
     flags = [match(p, t, b, coerce) for p, t in zip(pats, args)]
     if not all(ok for ok, _ in flags):
         return None

@@ -20,7 +20,17 @@ from dcc.typecheck import basis as B
 from dcc.typecheck.env import ERR, Binding, Ctx, ErrTy, FuncInfo, Scopes, StrandInfo
 from dcc.typecheck.exprs import ExprChecker
 from dcc.types import (
-    BOOL, INT, REAL, STRING, FieldTy, ImageTy, KernelTy, SeqTy, StrandTy, TensorTy, Type,
+    BOOL,
+    INT,
+    REAL,
+    STRING,
+    FieldTy,
+    ImageTy,
+    KernelTy,
+    SeqTy,
+    StrandTy,
+    TensorTy,
+    Type,
     is_value_type,
 )
 
@@ -57,6 +67,7 @@ class Checker(ExprChecker):
         self.strand_names: set[str] = set()
         self.props: set[str] = set()
         self.defining = ""
+        self.kernel_alias: dict[str, str] = {}
 
     # ------------------------------------------------------------ types
 
@@ -172,6 +183,8 @@ class Checker(ExprChecker):
                                                       f"'{d.name}': expected {ty} but got {got}")
         if isinstance(ty, StrandTy):
             self.error(d.type.span, f"global '{d.name}' cannot have strand type {ty}")
+        if isinstance(ty, KernelTy) and init is not None:
+            self.kernel_alias[d.name] = self.kernel_name(init)
         self.declare(d.name, "global", ty, d.span)
         if d.is_const:
             b = self.scopes.local(d.name)
@@ -493,5 +506,3 @@ class Checker(ExprChecker):
             args.append(t)
         return replace(s, args=tuple(args))
 
-
-__all__ = ["Checker", "returns", "REAL"]

@@ -9,17 +9,28 @@ message.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from dataclasses import replace
-from typing import Callable
 
 from dcc import ast as A
 from dcc.diagnostics import Diagnostic, Span
 from dcc.typecheck import basis as B
 from dcc.typecheck.env import ERR, Binding, Ctx, ErrTy, FuncInfo, Scopes, StrandInfo
 from dcc.types import (
-    BOOL, INT, REAL, BoolTy, FieldTy, ImageTy, IntTy, KernelTy, SeqTy, StrandTy, TensorTy,
-    Type, is_value_type,
+    BOOL,
+    INT,
+    REAL,
+    STRING,
+    BoolTy,
+    FieldTy,
+    ImageTy,
+    IntTy,
+    KernelTy,
+    SeqTy,
+    StrandTy,
+    TensorTy,
+    Type,
+    is_value_type,
 )
 
 _VERBS = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "take '%' of",
@@ -61,6 +72,7 @@ class ExprChecker:
     strand_names: set[str]
     props: set[str]
     defining: str
+    kernel_alias: dict[str, str]
 
     # ------------------------------------------------------------ plumbing
 
@@ -84,15 +96,13 @@ class ExprChecker:
             return e
         if isinstance(t, IntTy) and target == REAL:
             return int2real(e)
-        if isinstance(t, FieldTy) and isinstance(target, FieldTy):
-            if (t.dim, t.shape) == (target.dim, target.shape) and (
-                    t.k is None or (target.k is not None and t.k >= target.k)):
-                return e
-        if isinstance(t, SeqTy) and isinstance(target, SeqTy) and target.n is None:
-            if t.n is not None and t.elem == target.elem:
-                return e
-        if isinstance(e, A.TensorCons) and isinstance(target, TensorTy) and isinstance(t, TensorTy):
-            return None
+        if (isinstance(t, FieldTy) and isinstance(target, FieldTy)
+                and (t.dim, t.shape) == (target.dim, target.shape)
+                and (t.k is None or (target.k is not None and t.k >= target.k))):
+            return e  # continuity is only ever lowered, with no node
+        if (isinstance(t, SeqTy) and isinstance(target, SeqTy) and target.n is None
+                and t.n is not None and t.elem == target.elem):
+            return e  # fixed -> dynamic sequence
         return None
 
     def typed(self, e: A.Expr, target: Type | ErrTy, msg: Callable[[object], str]) -> A.Expr:
@@ -131,7 +141,7 @@ class ExprChecker:
         return replace(e, ty=BOOL)
 
     def e_StringLit(self, e: A.StringLit) -> A.Expr:
-        return replace(e, ty=B.STRING)
+        return replace(e, ty=STRING)
 
     def e_Identity(self, e: A.Identity) -> A.Expr:
         if e.dim < 2:
@@ -188,7 +198,16 @@ class ExprChecker:
             out = [out[i] for i in r.sig.order]
         if r.sig.op == "":
             return out[0]
-        return A.Prim(span, r.sig.op, tuple(out), r.sig.attrs, r.ty)
+        attrs = r.sig.attrs
+        if r.sig.op == "conv":
+            attrs = (("kernel", self.kernel_name(out[1])),)
+        return A.Prim(span, r.sig.op, tuple(out), attrs, r.ty)
+
+    def kernel_name(self, e: A.Expr) -> str:
+        """The kernel a kernel-typed expression denotes (through `kernel#k h = ...` globals)."""
+        if isinstance(e, A.Var):
+            return self.kernel_alias.get(e.name, e.name) if e.kind != "kernel" else e.name
+        return ""
 
     def resolve(self, sigs: list[B.Sig], args: list[A.Expr], span: Span) -> B.Resolution | None:
         try:
@@ -628,9 +647,3 @@ class ExprChecker:
             ty = bt
         return A.Comprehension(e.span, e.red, body, e.var, dom, ty)
 
-
-def _unused() -> None:  # keep linters quiet about re-exported names
-    return None
-
-
-__all__ = ["ExprChecker", "math", "ImageTy"]

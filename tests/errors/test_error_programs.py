@@ -14,7 +14,7 @@ from dcc.typecheck import check_file
 
 HERE = Path(__file__).parent
 PROGRAMS = sorted(HERE.glob("*.diderot"))
-EXPECT = re.compile(r"//\s*ERROR:\s*(\d+):(\d+):\s*(.*?)\s*$", re.M)
+EXPECT = re.compile(r"//\s*ERROR:\s*(\d+):(\d+):\s*(.*?)\s*$", re.MULTILINE)
 
 
 def expectations(path: Path) -> list[tuple[int, int, str]]:

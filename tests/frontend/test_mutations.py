@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import re
 
+from helpers import PAPER
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dcc.diagnostics import CompileError, render
 from dcc.parser import parse
 from dcc.typecheck import check
-from helpers import PAPER
 
 TOKEN = re.compile(r'"(?:[^"\\\n]|\\.)*"|//[^\n]*|/\*.*?\*/|\s+|[A-Za-z_][A-Za-z0-9_\']*'
-                   r"|\d+\.\d+|\d+|∇\s*[⊗•×]?|\.\.|&&|\|\||[<>=!+\-*/%]=|.", re.S)
+                   r"|\d+\.\d+|\d+|∇\s*[⊗•×]?|\.\.|&&|\|\||[<>=!+\-*/%]=|.", re.DOTALL)
 SOURCES = {p.stem: p.read_text(encoding="utf-8") for p in sorted(PAPER.glob("*.diderot"))}
 TOKENS = {k: TOKEN.findall(v) for k, v in SOURCES.items()}
 EXTRA = ["@", "`", '"', "/*", "{", "}", "(", ")", "[", "]", ";", "|", "∇", "#", "..", "if",

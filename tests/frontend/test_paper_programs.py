@@ -5,11 +5,11 @@ from __future__ import annotations
 import time
 
 import pytest
+from helpers import PAPER
 
 from dcc import ast as A
 from dcc.parser import parse, parse_file
 from dcc.typecheck import check_file
-from helpers import PAPER
 
 PROGRAMS = sorted(PAPER.glob("*.diderot"))
 REQUIRED = ["fig2", "fig4", "appA", "appB", "appC", "appD1", "appD2", "appD3", "sec41_critical",

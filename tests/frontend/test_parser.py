@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from helpers import PAPER, STRAND, parse_expr, walk
 
 from dcc import ast as A
 from dcc.diagnostics import CompileError, Span
 from dcc.parser import parse
-from helpers import PAPER, STRAND, parse_expr, walk
 
 
 def test_conditional_is_loosest_and_right_nested() -> None:
@@ -108,7 +108,7 @@ def test_types() -> None:
 
 
 def test_declarations_and_statements() -> None:
-    prog = parse(open(PAPER / "fig4.diderot", encoding="utf-8").read(), "fig4.diderot")
+    prog = parse((PAPER / "fig4.diderot").read_text(encoding="utf-8"), "fig4.diderot")
     kinds = [type(d).__name__ for d in prog.decls]
     assert kinds[:5] == ["InputDecl"] * 5
     fperp = prog.decls[7]
@@ -138,7 +138,7 @@ def test_comments_are_ignored() -> None:
 
 
 def test_spans_on_a_sample() -> None:
-    prog = parse(open(PAPER / "fig2.diderot", encoding="utf-8").read(), "fig2.diderot")
+    prog = parse((PAPER / "fig2.diderot").read_text(encoding="utf-8"), "fig2.diderot")
     fstep = prog.decls[9]
     assert fstep.name == "fStep" and fstep.span == Span(11, 1, 11, 63)
     body = fstep.body  # (v0 - F(x))*∇F(x)/(∇F(x)•∇F(x))

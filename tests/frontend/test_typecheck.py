@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import pytest
+from helpers import PAPER, STRAND, expr_error, typed_expr, walk
 
 from dcc import ast as A
 from dcc.diagnostics import CompileError
-from dcc.typecheck import check, check_file
 from dcc.parser import parse
+from dcc.typecheck import check, check_file
 from dcc.types import (
-    BOOL, INT, REAL, VEC2, VEC3, FieldTy, ImageTy, KernelTy, SeqTy, StrandTy, TensorTy,
+    BOOL,
+    INT,
+    REAL,
+    VEC3,
+    FieldTy,
+    ImageTy,
+    KernelTy,
+    SeqTy,
+    StrandTy,
+    TensorTy,
 )
-from helpers import PAPER, STRAND, expr_error, typed_expr, walk
 
 IMG = "input image(3)[] img;\ninput image(3)[3] vimg;\ninput vec3 x;\ninput vec2 y;\ninput real r;\ninput int n;\n"
 FLD = IMG + ("field#2(3)[] F = bspln3 ⊛ img;\nfield#1(3)[] G = ctmr ⊛ img;\n"
@@ -31,7 +40,7 @@ def ops(e: A.Expr) -> list[str]:
 def test_fig2_key_types() -> None:
     prog = check_file(PAPER / "fig2.diderot")
     f = decl(prog, "F")
-    assert f.ty == FieldTy(2, 3, ()) and f.init.op == "conv" and f.init.attr("kernel") is None
+    assert f.ty == FieldTy(2, 3, ()) and f.init.op == "conv" and f.init.attr("kernel") == "bspln3"
     assert f.init.args[0].ty == ImageTy(3, ()) and f.init.args[1].ty == KernelTy(2)
     fstep = decl(prog, "fStep")
     probes = [n for n in walk(fstep.body) if isinstance(n, A.Probe)]
@@ -196,6 +205,8 @@ def test_kernel_continuity(kernel: str, k: int) -> None:
     assert e2.args[0].op == "border" and e2.args[0].attr("ctl") == "clamp"
     assert typed_expr(f"img ⊛ {kernel}", IMG).ty == FieldTy(k, 3, ())
     assert typed_expr("ctmr#2 ⊛ img", IMG).ty == FieldTy(2, 3, ())
+    e3 = typed_expr("h ⊛ img", IMG + f"kernel#{k} h = {kernel};")
+    assert e3.attr("kernel") == kernel and e3.ty == FieldTy(k, 3, ())
 
 
 def test_tensor_and_sequence_construction() -> None:
@@ -246,10 +257,8 @@ def test_typed_tree_has_no_surface_nodes() -> None:
         prog = check_file(path)
         for n in walk(prog):
             assert not isinstance(n, surface), (path.name, n)
-            if hasattr(n, "ty") and not isinstance(n, (A.TypeExpr,)) and not isinstance(
-                    n, (A.Param, A.StrandDecl)):
-                if isinstance(n, (A.Prim, A.Var, A.Probe, A.FuncCall, A.Cond, A.TensorCons,
-                                  A.SeqCons, A.Comprehension, A.IntLit, A.RealLit)):
-                    assert n.ty is not None, (path.name, n)
+            if isinstance(n, (A.Prim, A.Var, A.Probe, A.FuncCall, A.Cond, A.TensorCons,
+                              A.SeqCons, A.Comprehension, A.IntLit, A.RealLit)):
+                assert n.ty is not None, (path.name, n)
             if isinstance(n, A.Prim):
                 assert n.op, n

@@ -1,9 +1,12 @@
 """Build the C runtime's test programs (runtime/tests/*.c) once per session.
 
-Every program is compiled in both precisions exactly as generated code is
-(``gcc -O3 -std=c11 -Wall -Wextra -pthread -I runtime/include [-DDCC_DOUBLE]
-prog.c runtime/src/*.c -lz -lm``), plus ``-Werror`` so that a warning fails
-the build. The builds run in parallel, one per core.
+Generated code is built with ``gcc -O3 -std=c11 -Wall -Wextra -pthread
+-I runtime/include [-DDCC_DOUBLE] gen.c runtime/src/*.c -lz -lm``. gcc
+compiles each of those files as a separate translation unit, so the session
+compiles runtime/src/*.c once per precision with exactly these flags (plus
+``-Werror``: a warning fails the build) and links every test program against
+the objects. One program per precision is also built with the literal
+one-shot command (``oneshot_build``). Builds run in parallel, one per core.
 """
 
 from __future__ import annotations
@@ -18,16 +21,24 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "runtime"
+SOURCES = sorted((RUNTIME / "src").glob("*.c"))
 PROGRAMS = sorted(p.stem for p in (RUNTIME / "tests").glob("*.c"))
 PRECISIONS = ("float", "double")
+# Extra configurations: name -> defines, and the programs built in them.
+DEFINES = {"float": [], "double": ["-DDCC_DOUBLE"], "long": ["-DDCC_LONG_INT"]}
+EXTRA_BUILDS = [("args_tool", "long")]
 CFLAGS = ["-O3", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pthread", "-I", str(RUNTIME / "include")]
+LIBS = ["-lz", "-lm"]
+ONESHOT_PROGRAM = "test_print"
 
 
-def compile_command(source: Path, exe: Path, precision: str) -> list[str]:
-    """The generated-code build command for one program."""
-    defines = ["-DDCC_DOUBLE"] if precision == "double" else []
-    sources = sorted(str(p) for p in (RUNTIME / "src").glob("*.c"))
-    return ["gcc", *CFLAGS, *defines, str(source), *sources, "-o", str(exe), "-lz", "-lm"]
+def defines(config: str) -> list[str]:
+    return DEFINES[config]
+
+
+def oneshot_command(source: Path, exe: Path, precision: str) -> list[str]:
+    """The generated-code build command, verbatim (plus -Werror)."""
+    return ["gcc", *CFLAGS, *defines(precision), str(source), *map(str, SOURCES), "-o", str(exe), *LIBS]
 
 
 @dataclass(frozen=True)
@@ -37,26 +48,56 @@ class Build:
     log: str
 
 
+def _gcc(args: list[str], target: Path) -> Build:
+    proc = subprocess.run(["gcc", *args], capture_output=True, text=True)
+    return Build(target, proc.returncode == 0 and not proc.stderr, "gcc " + " ".join(args) + "\n" + proc.stderr)
+
+
 class Builds:
-    """The compiled programs, keyed by (program name, precision)."""
+    """The compiled programs, keyed by (program name, configuration)."""
 
     def __init__(self, out: Path):
-        keys = [(name, prec) for name in PROGRAMS for prec in PRECISIONS]
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
-            self._builds = dict(zip(keys, pool.map(lambda k: self._compile(out, *k), keys)))
+            objects = {(src, prec): pool.submit(self._object, out, src, prec)
+                       for src in SOURCES for prec in DEFINES}
+            oneshot = {prec: pool.submit(self._oneshot, out, prec) for prec in PRECISIONS}
+            self._objects = {key: f.result() for key, f in objects.items()}
+            keys = [(name, prec) for name in PROGRAMS for prec in PRECISIONS] + EXTRA_BUILDS
+            programs = {key: pool.submit(self._program, out, *key) for key in keys}
+            self._programs = {key: f.result() for key, f in programs.items()}
+            self._oneshot = {prec: f.result() for prec, f in oneshot.items()}
 
     @staticmethod
-    def _compile(out: Path, name: str, precision: str) -> Build:
+    def _object(out: Path, src: Path, precision: str) -> Build:
+        obj = out / f"{src.stem}-{precision}.o"
+        return _gcc([*CFLAGS, *defines(precision), "-c", str(src), "-o", str(obj)], obj)
+
+    @staticmethod
+    def _oneshot(out: Path, precision: str) -> Build:
+        exe = out / f"oneshot-{precision}"
+        cmd = oneshot_command(RUNTIME / "tests" / f"{ONESHOT_PROGRAM}.c", exe, precision)
+        return _gcc(cmd[1:], exe)
+
+    def _program(self, out: Path, name: str, precision: str) -> Build:
+        failed = [b for (src, prec), b in self._objects.items() if prec == precision and not b.ok]
+        if failed:
+            return Build(out / name, False, "".join(b.log for b in failed))
         exe = out / f"{name}-{precision}"
-        cmd = compile_command(RUNTIME / "tests" / f"{name}.c", exe, precision)
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        return Build(exe, proc.returncode == 0 and not proc.stderr, " ".join(cmd) + "\n" + proc.stderr)
+        objs = [str(self._objects[(src, precision)].exe) for src in SOURCES]
+        return _gcc([*CFLAGS, *defines(precision), str(RUNTIME / "tests" / f"{name}.c"), *objs,
+                     "-o", str(exe), *LIBS], exe)
+
+    @staticmethod
+    def _checked(build: Build, what: str) -> Path:
+        if not build.ok:
+            pytest.fail(f"building {what} failed or warned:\n{build.log}")
+        return build.exe
 
     def exe(self, name: str, precision: str) -> Path:
-        build = self._builds[(name, precision)]
-        if not build.ok:
-            pytest.fail(f"building {name} ({precision}) failed or warned:\n{build.log}")
-        return build.exe
+        return self._checked(self._programs[(name, precision)], f"{name} ({precision})")
+
+    def oneshot(self, precision: str) -> Path:
+        return self._checked(self._oneshot[precision], f"one-shot {ONESHOT_PROGRAM} ({precision})")
 
 
 @pytest.fixture(scope="session")

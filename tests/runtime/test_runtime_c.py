@@ -27,3 +27,9 @@ def test_c_program(builds, run, precision, name):
 @pytest.mark.parametrize("name", ALL_PROGRAMS)
 def test_builds_warning_free(builds, precision, name):
     assert builds.exe(name, precision).exists()
+
+
+def test_oneshot_generated_code_command(builds, run, precision):
+    """The literal generated-code command (all sources in one gcc call) builds and runs."""
+    proc = run(builds.oneshot(precision))
+    assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -67,10 +67,11 @@ def random_frame(d):
 
 def random_samples(dtype, shape):
     dtype = np.dtype(dtype)
+    native = dtype.newbyteorder("=")
     if dtype.kind == "f":
         return RNG.normal(0, 100, shape).astype(dtype)
-    info = np.iinfo(dtype)
-    return RNG.integers(info.min, info.max, shape, endpoint=True, dtype=dtype)
+    info = np.iinfo(native)
+    return RNG.integers(info.min, info.max, shape, endpoint=True, dtype=native).astype(dtype)
 
 
 # ---- pynrrd-written files ----
