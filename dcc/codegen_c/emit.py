@@ -290,13 +290,13 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
         parts.append("    " + _decl(st.slot.ty, "sv_" + _cname(st.slot.name)))
     parts.append("} dcc_strand_t;")
     parts.append("")
-    parts.append("static void dcc_strand_stabilize(const dcc_globals_t *G, dcc_strand_t *self);")
+    parts.append("static void dcc_strand_stabilize(const dcc_globals_t *restrict G, dcc_strand_t *restrict self);")
     sigs = {
         "input_defaults": ("plain", "static void dcc_input_defaults(dcc_globals_t *G)"),
         "global_init": ("plain", "static void dcc_global_init(dcc_globals_t *G)"),
         "grid": ("grid", "static void dcc_grid(const dcc_globals_t *G, dcc_int *out)"),
-        "update": ("update", "static int dcc_strand_update(const dcc_globals_t *G, dcc_strand_t *self)"),
-        "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *G, dcc_strand_t *self)"),
+        "update": ("update", "static int dcc_strand_update(const dcc_globals_t *restrict G, dcc_strand_t *restrict self)"),
+        "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *restrict G, dcc_strand_t *restrict self)"),
     }
     for f in mod.funcs:
         if f.name == "strand_init":

@@ -78,7 +78,8 @@ def _show_token(tok: Token) -> str:
 
 
 def _context(stack: list) -> str:
-    """What the parser had just read, from the top of its value stack."""
+    """The construct being parsed, from the top of the parser's value stack
+    ("declaration", "return statement", ...), or ""."""
     vals = [v for v in stack if not isinstance(v, Marker)]
 
     def last_kw(*words: str) -> str | None:
@@ -89,34 +90,24 @@ def _context(stack: list) -> str:
                 return None
         return None
 
-    if not vals:
-        return ""
-    top = vals[-1]
-    if isinstance(top, (A.Stabilize, A.Die, A.Continue)):
+    if not vals or isinstance(vals[-1], (A.Stabilize, A.Die, A.Continue)):
         return ""
     kw = last_kw("return", "print", "new", "input", "function", "initially", "die", "stabilize",
                  "continue", "create_array", "create_collection", "const", "foreach")
-    if kw == "foreach":
-        return " in 'foreach'"
-    if kw in ("die", "stabilize", "continue"):
-        return f" after '{kw}'"
-    if kw == "return":
-        return " after return statement"
-    if kw in ("print", "new"):
-        return f" after '{kw}' statement"
-    if kw in ("input", "const"):
-        return f" after {kw} declaration"
-    if kw == "function":
-        return " after function definition"
-    if kw in ("initially", "create_array", "create_collection"):
-        return f" after '{kw}'"
+    nouns = {"return": "return statement", "print": "'print' statement", "new": "'new' statement",
+             "input": "input declaration", "const": "const declaration",
+             "function": "function definition"}
+    if kw in nouns:
+        return nouns[kw]
+    if kw is not None:
+        return f"'{kw}'"
     # declarations and assignments: [... TypeExpr NAME '=' Expr] / [... NAME op Expr]
     for i in range(len(vals) - 1, 0, -1):
         v = vals[i]
         if isinstance(v, Token) and v.type == "NAME" and isinstance(vals[i - 1], A.TypeExpr):
-            return " after declaration"
+            return "declaration"
         if isinstance(v, Token) and v.type == "ASSIGN_OP":
-            return " after assignment"
+            return "assignment"
         if isinstance(v, (A.Block, A.Stmt.__args__, Items)) or (isinstance(v, Token)
                                                                 and v.value in ("{", "}", ";")):
             break
@@ -150,6 +141,8 @@ def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> Co
             names = set(ip.accepts()) or names  # exact, unlike LALR's merged lookaheads
     expected = _describe_expected(names, terminals)
     ctx = _context(stack)
+    if ctx:  # "expected ';' after declaration", "expected ')' in assignment"
+        ctx = (" after " if expected.startswith("';'") else " in ") + ctx
     if tok.type == "$END":
         span = _end_span(text)
         if tok.end_line and tok.end_column:

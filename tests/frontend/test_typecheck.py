@@ -13,6 +13,7 @@ from dcc.types import (
     BOOL,
     INT,
     REAL,
+    VEC2,
     VEC3,
     FieldTy,
     ImageTy,
@@ -262,3 +263,36 @@ def test_typed_tree_has_no_surface_nodes() -> None:
                 assert n.ty is not None, (path.name, n)
             if isinstance(n, A.Prim):
                 assert n.op, n
+
+
+def test_version_2_program() -> None:
+    src = """#version 2.0
+const int N = 3;
+input real[] xs = load_sequence("x.nrrd");
+input image(2)[] img = load_image("i.nrrd");
+field#1(2)[] F = ctmr ⊛ clamp(img);
+real total = 0;
+vec2[2] corners = {[0.5, 0.5], [1, 1]};
+initialize { total = 1; }
+strand S(int i) {
+  output real o = 0;
+  initialize { o = real(i); }
+  start { o += 1; }
+  update {
+    o += xs[i];
+    if (inside(corners[0], F)) { o += F(corners[0]); }
+    stabilize;
+  }
+}
+update { total += numActive(); }
+create_array { S(i) | i in 0..N-1 }
+"""
+    prog = check(parse(src, "v2.diderot"), src)
+    assert prog.version == "2.0" and "HasStartMethod" in prog.props
+    assert decl(prog, "corners").ty == SeqTy(VEC2, 2)
+    assert decl(prog, "xs").default.ty == SeqTy(REAL, None)
+    upd = prog.strands[0].method("update")
+    assert any(isinstance(n, A.Prim) and n.op == "seq_index" for n in walk(upd))
+    bad = src.replace("initialize { o = real(i); }", "initialize { o = sum { P.o | P in S.all }; }")
+    with pytest.raises(CompileError, match="only allowed in the global update block"):
+        check(parse(bad, "v2.diderot"), bad)

@@ -322,3 +322,36 @@ def test_bad_files_give_one_line_errors(builds, run, tmp_path, what, fields, pay
     msg = probe(builds, run, "float", path, 2, 1, name="field")
     assert isinstance(msg, str), f"{what}: loaded without error"
     assert msg.startswith("input 'field': ") and fragment in msg, msg
+
+
+def test_mutated_files_never_crash(builds, run, tmp_path):
+    """Random header/data damage yields a clean load or a one-line error, never a crash."""
+    rng = np.random.default_rng(99)
+    seeds = []
+    for encoding in ("raw", "ascii", "gzip"):
+        path = tmp_path / f"seed-{encoding}.nrrd"
+        nrrd.write(str(path), np.arange(24, dtype=np.float32).reshape(3, 2, 4),
+                   {"encoding": encoding, "kinds": ["3-vector", "space", "space"], "space dimension": 2,
+                    "space directions": np.array([[np.nan, np.nan], [1, 0.5], [0, 2]]),
+                    "space origin": np.array([1.0, 2.0])})
+        seeds.append(path.read_bytes())
+    inserts = [b" ", b"\n", b"-1", b"99999999999", b"(", b",", b"none", b"nan", b"\0", b": ", b"0"]
+    path = tmp_path / "mutant.nrrd"
+    for trial in range(120):
+        data = bytearray(seeds[trial % 3])
+        for _ in range(rng.integers(1, 4)):
+            i = int(rng.integers(0, len(data) + 1))
+            choice = rng.integers(0, 4)
+            if choice == 0 and i < len(data):
+                data[i] = int(rng.integers(0, 256))
+            elif choice == 1:
+                del data[i:]
+            elif choice == 2:
+                data[i:i] = inserts[int(rng.integers(0, len(inserts)))]
+            else:
+                del data[i:i + int(rng.integers(1, 12))]
+        path.write_bytes(bytes(data))
+        proc = run(builds.exe("nrrd_probe", "float"), "2", "3", str(path))
+        assert proc.returncode in (0, 3), (trial, proc.returncode, bytes(data[:300]))
+        if proc.returncode == 3:
+            assert proc.stdout.startswith("error input 'img': ") and proc.stdout.count("\n") == 1

@@ -1,0 +1,54 @@
+"""Mutated paper programs never crash the compiler: every phase up to C emission
+either succeeds or reports a user error (CompileError) — never an internal error."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dcc.diagnostics import CompileError
+from dcc.driver import compile_program
+from dcc.options import Options
+
+ROOT = Path(__file__).resolve().parents[1]
+TOKEN = re.compile(r"\s+|//[^\n]*|\"[^\"]*\"|[A-Za-z_][A-Za-z_0-9']*|\d+\.\d+|\d+|\S")
+SOURCES = {p.name: p.read_text() for p in (ROOT / "programs/paper").glob("*.diderot")
+           if p.name in ("fig2.diderot", "appC.diderot", "sec41_critical.diderot")}
+
+
+def tokens(text: str) -> list[str]:
+    return TOKEN.findall(text)
+
+
+@st.composite
+def mutated(draw):
+    name = draw(st.sampled_from(sorted(SOURCES)))
+    toks = tokens(SOURCES[name])
+    for _ in range(draw(st.integers(1, 3))):
+        i = draw(st.integers(0, len(toks) - 1))
+        kind = draw(st.sampled_from(["delete", "swap", "dup", "replace"]))
+        j = draw(st.integers(0, len(toks) - 1))
+        if kind == "delete":
+            del toks[i]
+        elif kind == "swap":
+            toks[i], toks[j] = toks[j], toks[i]
+        elif kind == "dup":
+            toks.insert(i, toks[j])
+        else:
+            toks[i] = draw(st.sampled_from(["+", "-", "*", "•", "⊗", "∇", "1", "0.5", "x", "(", ")",
+                                            "[", "]", ";", "F", "pos", "if", "else", "|"]))
+    return "".join(toks)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated())
+def test_mutations_give_diagnostics_not_crashes(tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("fuzz") / "m.diderot"
+    path.write_text(text)
+    try:
+        compile_program(Options(source=str(path), emit_c=str(path.with_suffix(".c")), check_ir=True))
+    except CompileError:
+        pass
