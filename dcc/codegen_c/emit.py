@@ -310,6 +310,7 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
             stmts.append(C.Line("return DCC_ACTIVE;"))
         body = fe.local_decls() + fe.temp_decls() + stmts
         unused = ["(void)G;"] + (["(void)self;"] if "self" in sig else []) + (["(void)out;"] if "out" in sig else [])
+        unused += [f"(void)t{p.id};" for p in f.params]
         parts.append(C.print_func(C.Func(sig, C.Block(tuple(C.Line(u) for u in unused) + tuple(body)))))
         parts.append("")
     parts.append(_main(mod, source_name))

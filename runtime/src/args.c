@@ -187,12 +187,17 @@ static int count_values(const parser *P, int i, int want)
   return n;
 }
 
+static int too_few(const parser *P, int i, int want, int got)
+{
+  return fail(P, "option %s expects %d value%s, got %d", P->argv[i], want, want == 1 ? "" : "s", got);
+}
+
 /* Takes the value words of the option at argv[*i]; advances *i past them. */
 static int take_values(const parser *P, int *i, int want, const char **vals)
 {
   int n = count_values(P, *i, want);
   if (n < want)
-    return fail(P, "option %s expects %d value%s, got %d", P->argv[*i], want, want == 1 ? "" : "s", n);
+    return too_few(P, *i, want, n);
   for (int k = 0; k < n; k++)
     vals[k] = P->argv[*i + 1 + k];
   *i += n;
@@ -201,14 +206,13 @@ static int take_values(const parser *P, int *i, int want, const char **vals)
 
 static int set_input(const parser *P, int *i, dcc_arg *a)
 {
-  const char *opt = P->argv[*i];
-  int want = a->count > 0 ? a->count : 1;
-  if (count_values(P, *i, want) < want)
-    return take_values(P, i, want, NULL);
+  int want = a->count > 0 ? a->count : 1, got = count_values(P, *i, want);
+  if (got < want)
+    return too_few(P, *i, want, got);
   for (int k = 0; k < want; k++) {
     const char *word = P->argv[*i + 1 + k];
     if (store_value(a, k, word))
-      return fail(P, "bad value '%s' for %s (expected %s)", word, opt, kind_name(a->kind));
+      return fail(P, "bad value '%s' for %s (expected %s)", word, P->argv[*i], kind_name(a->kind));
   }
   *i += want;
   a->is_set = 1;
@@ -304,6 +308,8 @@ static void usage(const parser *P, const char *summary)
     const char *s = run_opts[i].shrt, *l = run_opts[i].lng, *m = run_opts[i].meta;
     if (strcmp(s, l) == 0)
       snprintf(flag, sizeof flag, "-%s%s%s", s, m ? " " : "", m ? m : "");
+    else if (find_input(P, s).kind == OPT_INPUT) /* -s names an input */
+      snprintf(flag, sizeof flag, "--%s%s%s", l, m ? " " : "", m ? m : "");
     else
       snprintf(flag, sizeof flag, "-%s,--%s%s%s", s, l, m ? " " : "", m ? m : "");
     print_row(stdout, flag, run_opts[i].help);

@@ -23,7 +23,6 @@
 #include "dcc/runtime.h"
 
 #include <math.h>
-#include <string.h>
 
 #define MAX_SWEEPS 50
 

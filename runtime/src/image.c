@@ -227,7 +227,7 @@ int dcc_image_load(dcc_image *img, const char *input_name, const char *path, int
                      path, dim, ncomp);
   unsigned char *file = NULL;
   size_t len = 0;
-  if (nrrd_read_file(&c, path, &file, &len))
+  if (nrrd_read_file(&c, path, 0, &file, &len))
     return -1;
   nrrd_header h;
   int r = nrrd_parse_header(&c, file, len, &h);

@@ -8,9 +8,11 @@
  * bounded by the buffer it was given: a short source is reported as
  * "truncated data", never read past.
  */
+#define _POSIX_C_SOURCE 200809L
 #include "nrrd_read.h"
 
 #include <errno.h>
+#include <sys/stat.h>
 #include <limits.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,12 +22,13 @@
 
 /* ---- files ---- */
 
-int nrrd_read_file(const nrrd_ctx *c, const char *path, unsigned char **bytes, size_t *len)
+/* Reads all of f into a malloc'd buffer (sized by fstat for regular files). */
+static unsigned char *slurp(FILE *f, size_t *len)
 {
-  FILE *f = fopen(path, "rb");
-  if (!f)
-    return nrrd_fail(c, "cannot open '%s': %s", path, strerror(errno));
+  struct stat st;
   size_t cap = 1 << 16, n = 0;
+  if (fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode) && (uintmax_t)st.st_size < SIZE_MAX - 1)
+    cap = (size_t)st.st_size + 1; /* + 1: end of file is seen without growing */
   unsigned char *buf = malloc(cap);
   while (buf) {
     n += fread(buf + n, 1, cap - n, f);
@@ -37,17 +40,29 @@ int nrrd_read_file(const nrrd_ctx *c, const char *path, unsigned char **bytes, s
     buf = bigger;
     cap *= 2;
   }
+  *len = n;
+  return buf;
+}
+
+int nrrd_read_file(const nrrd_ctx *c, const char *path, int data, unsigned char **bytes, size_t *len)
+{
+  const char *what = data ? "data file " : "";
+  FILE *f = fopen(path, "rb");
+  if (!f && data)
+    return nrrd_fail(c, "cannot open data file '%s' of '%s': %s", path, c->path, strerror(errno));
+  if (!f)
+    return nrrd_fail(c, "cannot open '%s': %s", path, strerror(errno));
+  unsigned char *buf = slurp(f, len);
   int bad = buf && ferror(f);
   int saved = errno;
   fclose(f);
   if (!buf)
-    return nrrd_fail(c, "cannot read '%s': out of memory", path);
+    return nrrd_fail(c, "cannot read %s'%s': out of memory", what, path);
   if (bad) {
     free(buf);
-    return nrrd_fail(c, "cannot read '%s': %s", path, strerror(saved));
+    return nrrd_fail(c, "cannot read %s'%s': %s", what, path, strerror(saved));
   }
   *bytes = buf;
-  *len = n;
   return 0;
 }
 
@@ -275,7 +290,7 @@ int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char 
   const unsigned char *src = file + h->data_offset;
   size_t n = len - h->data_offset;
   if (h->data_file) {
-    if (nrrd_read_file(c, h->data_file, &detached, &n))
+    if (nrrd_read_file(c, h->data_file, 1, &detached, &n))
       return -1;
     src = detached;
     dc.path = h->data_file;

@@ -392,7 +392,10 @@ static int f_origin(nrrd_header *h, char *v, char *why, size_t n)
   int r = parse_vector(&p, h->space_dim, h->origin);
   if (r < 0 || *skip_ws(p))
     return snprintf(why, n, "expected none or a %d-vector (x,...)", h->space_dim), -1;
-  h->has_origin = (r == 0);
+  int all_nan = 1; /* teem's encoding of an unknown origin */
+  for (int k = 0; k < h->space_dim; k++)
+    all_nan &= isnan(h->origin[k]) != 0;
+  h->has_origin = (r == 0) && !all_nan;
   return 0;
 }
 

@@ -76,8 +76,9 @@ int nrrd_fail_file(const nrrd_ctx *c, const char *fmt, ...) NRRD_PRINTF(2, 3);
 size_t nrrd_type_size(nrrd_type t);
 const char *nrrd_type_name(nrrd_type t);
 
-/* Reads a whole file; *bytes is malloc'd (free it).  0 or -1 with message. */
-int nrrd_read_file(const nrrd_ctx *c, const char *path, unsigned char **bytes, size_t *len);
+/* Reads a whole file (the header file, or with `data` set the detached data
+ * file of c->path); *bytes is malloc'd (free it).  0 or -1 with message. */
+int nrrd_read_file(const nrrd_ctx *c, const char *path, int data, unsigned char **bytes, size_t *len);
 
 /* Parses and validates the header at the start of buf[0..len). */
 int nrrd_parse_header(const nrrd_ctx *c, const unsigned char *buf, size_t len, nrrd_header *h);

@@ -95,6 +95,13 @@ def test_several_outputs(builds, run):
     assert error_line(proc) == "args_tool: unknown option '-o' (try -h)"
 
 
+def test_help_of_shadowed_run_options_shows_long_form(builds, run):
+    proc, _ = parse(builds, run, ["-h"], variant="shadow")
+    assert proc.returncode == 10
+    assert "  --nworkers N " in proc.stdout and "-n,--nworkers" not in proc.stdout
+    assert "  --limit N " in proc.stdout and "-n <int>" in proc.stdout
+
+
 def test_inputs_shadow_short_run_options(builds, run):
     proc, v = parse(builds, run, [*REQUIRED, "-n", "9", "-l", "4", "--nworkers", "3", "--limit", "8"],
                     variant="shadow")

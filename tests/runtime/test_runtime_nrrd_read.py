@@ -213,6 +213,21 @@ def test_byte_skip_minus_one_line_skip_and_crlf(builds, run, precision, tmp_path
     assert_transform(got, np.array([[2.0, 0.0], [0.0, 1.0]]), np.array([1.0, 1.0]), precision)
 
 
+def test_detached_absolute_path_and_unknown_origin(builds, run, precision, tmp_path):
+    data = random_samples(">f8", (2, 3))
+    (tmp_path / "elsewhere").mkdir()
+    raw = tmp_path / "elsewhere" / "payload.bin"
+    raw.write_bytes(data.tobytes(order="F"))
+    path = write_nrrd(tmp_path / "d.nhdr", ["type: double", "dimension: 2", "sizes: 2 3", "endian: big",
+                                            "encoding: raw", "space dimension: 2",
+                                            "space directions: (0,3) (0.5,0)", "space origin: (nan, nan)",
+                                            f"data file: {raw}"], b"")
+    got = probe(builds, run, precision, path, 2, 1)
+    assert_samples(got, data, precision)
+    # an all-NaN origin is teem's "unknown": it becomes 0
+    assert_transform(got, np.array([[0.0, 0.5], [3.0, 0.0]]), np.zeros(2), precision)
+
+
 def test_hex_and_ascii_with_commas(builds, run, precision, tmp_path):
     data = random_samples(">u2", (2, 2, 2))
     hexed = data.tobytes(order="F").hex()
@@ -305,7 +320,7 @@ BAD_HEADERS = [
     ("space mismatch", _header("space: RAS"), b"\0" * 16, "space dimension 3 but 2 space axes"),
     ("bad line", _header("this line has no colon"), b"", "bad header line"),
     ("multi-file", _header("data file: LIST"), b"", "multi-file data is not supported"),
-    ("missing data file", _header("data file: nowhere.raw"), b"", "cannot open '"),
+    ("missing data file", _header("data file: nowhere.raw"), b"", "cannot open data file '"),
     ("bad ascii", _header(encoding="ascii"), b"1 2 x 4", "bad ascii value at value 2"),
     ("bad hex", _header(encoding="hex"), b"0000zz", "bad hex digit"),
     ("corrupt gzip", _header(encoding="gzip"), b"\x1f\x8b\x08\x00garbage-garbage", "corrupt gzip data"),
