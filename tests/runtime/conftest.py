@@ -27,7 +27,16 @@ PRECISIONS = ("float", "double")
 # Extra configurations: name -> defines, and the programs built in them.
 DEFINES = {"float": [], "double": ["-DDCC_DOUBLE"], "long": ["-DDCC_LONG_INT"]}
 EXTRA_BUILDS = [("args_tool", "long")]
-CFLAGS = ["-O3", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pthread", "-I", str(RUNTIME / "include")]
+CFLAGS = [
+    "-O3",
+    "-std=c11",
+    "-Wall",
+    "-Wextra",
+    "-Werror",
+    "-pthread",
+    "-I",
+    str(RUNTIME / "include"),
+]
 LIBS = ["-lz", "-lm"]
 ONESHOT_PROGRAM = "test_print"
 
@@ -38,7 +47,16 @@ def defines(config: str) -> list[str]:
 
 def oneshot_command(source: Path, exe: Path, precision: str) -> list[str]:
     """The generated-code build command, verbatim (plus -Werror)."""
-    return ["gcc", *CFLAGS, *defines(precision), str(source), *map(str, SOURCES), "-o", str(exe), *LIBS]
+    return [
+        "gcc",
+        *CFLAGS,
+        *defines(precision),
+        str(source),
+        *map(str, SOURCES),
+        "-o",
+        str(exe),
+        *LIBS,
+    ]
 
 
 @dataclass(frozen=True)
@@ -49,8 +67,12 @@ class Build:
 
 
 def _gcc(args: list[str], target: Path) -> Build:
-    proc = subprocess.run(["gcc", *args], capture_output=True, text=True)
-    return Build(target, proc.returncode == 0 and not proc.stderr, "gcc " + " ".join(args) + "\n" + proc.stderr)
+    proc = subprocess.run(["gcc", *args], capture_output=True, text=True, check=False)
+    return Build(
+        target,
+        proc.returncode == 0 and not proc.stderr,
+        "gcc " + " ".join(args) + "\n" + proc.stderr,
+    )
 
 
 class Builds:
@@ -58,11 +80,18 @@ class Builds:
 
     def __init__(self, out: Path):
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
-            objects = {(src, prec): pool.submit(self._object, out, src, prec)
-                       for src in SOURCES for prec in DEFINES}
-            oneshot = {prec: pool.submit(self._oneshot, out, prec) for prec in PRECISIONS}
+            objects = {
+                (src, prec): pool.submit(self._object, out, src, prec)
+                for src in SOURCES
+                for prec in DEFINES
+            }
+            oneshot = {
+                prec: pool.submit(self._oneshot, out, prec) for prec in PRECISIONS
+            }
             self._objects = {key: f.result() for key, f in objects.items()}
-            keys = [(name, prec) for name in PROGRAMS for prec in PRECISIONS] + EXTRA_BUILDS
+            keys = [
+                (name, prec) for name in PROGRAMS for prec in PRECISIONS
+            ] + EXTRA_BUILDS
             programs = {key: pool.submit(self._program, out, *key) for key in keys}
             self._programs = {key: f.result() for key, f in programs.items()}
             self._oneshot = {prec: f.result() for prec, f in oneshot.items()}
@@ -75,17 +104,33 @@ class Builds:
     @staticmethod
     def _oneshot(out: Path, precision: str) -> Build:
         exe = out / f"oneshot-{precision}"
-        cmd = oneshot_command(RUNTIME / "tests" / f"{ONESHOT_PROGRAM}.c", exe, precision)
+        cmd = oneshot_command(
+            RUNTIME / "tests" / f"{ONESHOT_PROGRAM}.c", exe, precision
+        )
         return _gcc(cmd[1:], exe)
 
     def _program(self, out: Path, name: str, precision: str) -> Build:
-        failed = [b for (src, prec), b in self._objects.items() if prec == precision and not b.ok]
+        failed = [
+            b
+            for (src, prec), b in self._objects.items()
+            if prec == precision and not b.ok
+        ]
         if failed:
             return Build(out / name, False, "".join(b.log for b in failed))
         exe = out / f"{name}-{precision}"
         objs = [str(self._objects[(src, precision)].exe) for src in SOURCES]
-        return _gcc([*CFLAGS, *defines(precision), str(RUNTIME / "tests" / f"{name}.c"), *objs,
-                     "-o", str(exe), *LIBS], exe)
+        return _gcc(
+            [
+                *CFLAGS,
+                *defines(precision),
+                str(RUNTIME / "tests" / f"{name}.c"),
+                *objs,
+                "-o",
+                str(exe),
+                *LIBS,
+            ],
+            exe,
+        )
 
     @staticmethod
     def _checked(build: Build, what: str) -> Path:
@@ -97,7 +142,9 @@ class Builds:
         return self._checked(self._programs[(name, precision)], f"{name} ({precision})")
 
     def oneshot(self, precision: str) -> Path:
-        return self._checked(self._oneshot[precision], f"one-shot {ONESHOT_PROGRAM} ({precision})")
+        return self._checked(
+            self._oneshot[precision], f"one-shot {ONESHOT_PROGRAM} ({precision})"
+        )
 
 
 @pytest.fixture(scope="session")
@@ -110,12 +157,25 @@ def precision(request) -> str:
     return request.param
 
 
-def _run(exe: Path, *args: str, input: str | None = None, env: dict | None = None,
-         cwd: Path | None = None) -> subprocess.CompletedProcess:
+def _run(
+    exe: Path,
+    *args: str,
+    input: str | None = None,
+    env: dict | None = None,
+    cwd: Path | None = None,
+) -> subprocess.CompletedProcess:
     """Runs a test program with a time limit, capturing text output."""
     full_env = dict(os.environ, **(env or {}))
-    return subprocess.run([str(exe), *args], input=input, capture_output=True, text=True,
-                          timeout=60, env=full_env, cwd=cwd)
+    return subprocess.run(
+        [str(exe), *args],
+        input=input,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=full_env,
+        cwd=cwd,
+        check=False,
+    )
 
 
 @pytest.fixture(scope="session")

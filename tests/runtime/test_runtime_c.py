@@ -14,7 +14,13 @@ ALL_PROGRAMS = sorted(p.stem for p in TESTS_DIR.glob("*.c"))
 
 
 def test_self_tests_found():
-    assert {"test_border", "test_eigen", "test_nrrd_roundtrip", "test_pool", "test_print"} <= set(SELF_TESTS)
+    assert {
+        "test_border",
+        "test_eigen",
+        "test_nrrd_roundtrip",
+        "test_pool",
+        "test_print",
+    } <= set(SELF_TESTS)
 
 
 @pytest.mark.parametrize("name", SELF_TESTS)

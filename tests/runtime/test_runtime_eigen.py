@@ -28,17 +28,31 @@ def cases(n, precision):
     tiny = 1e-290 if precision == "double" else 1e-25
     out = [RNG.uniform(-1, 1, (n, n)) for _ in range(300)]
     out = [(m + m.T) / 2 for m in out]
-    spectra = [[1, 1, 2], [3, 3, 3], [1, 1 + 1e-10, 5], [-2, 0, 0], [4, -4, 1e-9], [0, 0, 0]]
+    spectra = [
+        [1, 1, 2],
+        [3, 3, 3],
+        [1, 1 + 1e-10, 5],
+        [-2, 0, 0],
+        [4, -4, 1e-9],
+        [0, 0, 0],
+    ]
     for s in spectra:
         for scale in (1.0, 1e-20, 1e20, tiny):
             out.append(with_spectrum(np.array(s[:n], float) * scale))
-    out += [np.diag(RNG.uniform(-3, 3, n)), np.zeros((n, n)), np.eye(n) * 1e-20,
-            1e-20 * out[0], 1e15 * out[1]]
+    out += [
+        np.diag(RNG.uniform(-3, 3, n)),
+        np.zeros((n, n)),
+        np.eye(n) * 1e-20,
+        1e-20 * out[0],
+        1e15 * out[1],
+    ]
     return out
 
 
 def run_eigen(builds, run, precision, matrices):
-    text = "".join(f"{len(m)} " + " ".join(f"{x:.17g}" for x in m.ravel()) + "\n" for m in matrices)
+    text = "".join(
+        f"{len(m)} " + " ".join(f"{x:.17g}" for x in m.ravel()) + "\n" for m in matrices
+    )
     proc = run(builds.exe("test_eigen", precision), "stdin", input=text)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
@@ -79,7 +93,9 @@ def test_against_numpy_eigh(builds, run, precision, n):
         assert np.abs(residual).max() <= 10 * tol * norm
         gaps = np.abs(np.diff(want_vals))
         if norm > 0 and gaps.min() > 1e-3 * norm:
-            np.testing.assert_allclose(np.abs(np.sum(vecs * want_vecs.T, axis=1)), 1.0, atol=100 * tol)
+            np.testing.assert_allclose(
+                np.abs(np.sum(vecs * want_vecs.T, axis=1)), 1.0, atol=100 * tol
+            )
             checked_vectors += 1
     assert checked_vectors > 250
 
@@ -97,7 +113,9 @@ def test_only_upper_triangle_is_read(builds, run, precision):
 def test_degenerate_exact_answers(builds, run, precision):
     zero, ident = np.zeros((3, 3)), np.eye(3) * 2
     diag = np.diag([1.0, 3.0, 2.0])
-    (_, ez, vz), (_, ei, vi), (_, ed, vd) = run_eigen(builds, run, precision, [zero, ident, diag])
+    (_, ez, vz), (_, ei, vi), (_, ed, vd) = run_eigen(
+        builds, run, precision, [zero, ident, diag]
+    )
     assert list(ez) == [0, 0, 0] and (vz == np.eye(3)).all()
     assert list(ei) == [2, 2, 2] and (vi == np.eye(3)).all()
     assert list(ed) == [3, 2, 1] and (vd == np.eye(3)[[1, 2, 0]]).all()

@@ -1,7 +1,7 @@
 """dcc_nrrd_write, read back with pynrrd (runtime/tests/nrrd_write_tool.c writes the files)."""
 
-import numpy as np
 import nrrd
+import numpy as np
 import pytest
 
 K = np.arange(64)
@@ -12,7 +12,13 @@ EXPECTED = {  # file: (numpy type, sizes fastest first, kinds or None, sample fo
     "f32.nrrd": ("float32", [9, 2, 3], ["3D-matrix", "space", "space"], 0.25 * K - 1),
     "f64.nrrd": ("float64", [4, 6], ["2D-matrix", "???"], np.sin(K)),
 }
-NRRD_TYPES = {"uint8": "uint8", "int32": "int32", "int64": "int64", "float32": "float", "float64": "double"}
+NRRD_TYPES = {
+    "uint8": "uint8",
+    "int32": "int32",
+    "int64": "int64",
+    "float32": "float",
+    "float64": "double",
+}
 
 
 @pytest.fixture
