@@ -24,7 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dcc.data import synth  # noqa: E402
+from dcc.data import synth
 
 
 def timed(cmd: list[str], env: dict | None = None, cwd: Path | None = None) -> float:
@@ -56,7 +56,7 @@ def main() -> None:
         t1 = [timed(args + ["-n", "1"]) for _ in range(a.repeat)]
         t2 = [timed(args + ["-n", "2"]) for _ in range(a.repeat)]
         sys.path.insert(0, str(ROOT / "bench"))
-        from numpy_fig2 import render  # noqa: E402
+        from numpy_fig2 import render
         t0 = time.perf_counter()
         render(str(vol), cam.camEye, 0 + cam.camDepth, cam.camFOV, a.numpy_res, a.step, cam.thick, cam.v0)
         tnp = (time.perf_counter() - t0) * (a.res / a.numpy_res) ** 2

@@ -143,6 +143,7 @@ def _install_cached(key: str, out: Path) -> bool:
 def _remember(key: str, out: Path) -> None:
     import os
     import shutil
+
     from dcc.codegen_c.build import cache_dir
     dst = cache_dir() / f"src-{key}"
     tmp = dst.with_name(dst.name + f".tmp{os.getpid()}")

@@ -10,8 +10,8 @@ style figures.
 from __future__ import annotations
 
 from dcc import ein as E
-from dcc.ein import printer as P
 from dcc import ir
+from dcc.ein import printer as P
 
 
 def _ein_text(e: E.Ein, style: str) -> str:

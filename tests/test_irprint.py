@@ -14,7 +14,7 @@ PROG = ROOT / "tests/golden/probe_grad.diderot"
 
 def dump(style: str, stage: str, prog: Path = PROG) -> str:
     r = subprocess.run([sys.executable, "-m", "dcc", str(prog), "--print-ir", style, "--ir-stage", stage],
-                       capture_output=True, text=True, cwd=ROOT)
+                       capture_output=True, text=True, cwd=ROOT, check=False)
     assert r.returncode == 0, r.stderr
     return r.stdout
 

@@ -62,7 +62,7 @@ def runtime_hash(fl: list[str]) -> str:
 
 
 def _run(cmd: list[str], what: str) -> None:
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if r.returncode != 0 or (r.stderr.strip() and "warning" in r.stderr):
         raise InternalError(f"C compiler failed on {what}:\n{r.stderr.strip()}")
 

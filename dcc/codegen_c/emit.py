@@ -19,8 +19,19 @@ from pathlib import Path
 from dcc import ir
 from dcc.codegen_c import cast as C
 from dcc.diagnostics import InternalError
-from dcc.lowir.from_mid import component_slots, shape_of, scalar_of
-from dcc.types import BOOL, INT, REAL, STRING, BoolTy, ImageTy, IntTy, SeqTy, StringTy, TensorTy
+from dcc.lowir.from_mid import scalar_of, shape_of
+from dcc.types import (
+    BOOL,
+    INT,
+    REAL,
+    STRING,
+    BoolTy,
+    ImageTy,
+    IntTy,
+    SeqTy,
+    StringTy,
+    TensorTy,
+)
 
 TEMPLATES = Path(__file__).parent / "templates"
 

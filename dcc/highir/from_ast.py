@@ -18,14 +18,23 @@ Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 from dcc import ast as A
 from dcc import ir
 from dcc.diagnostics import CompileError, Diagnostic, Span
 from dcc.highir.templates import ein_for, field_images
 from dcc.types import (
-    BOOL, INT, REAL, STRING, FieldTy, ImageTy, KernelTy, SeqTy, TensorTy, Type,
+    BOOL,
+    INT,
+    REAL,
+    STRING,
+    FieldTy,
+    ImageTy,
+    KernelTy,
+    SeqTy,
+    Type,
 )
 
 Fact = tuple[int, str, int]  # (position temp id, image name, kernel support)
@@ -187,17 +196,17 @@ class Translator:
             if isinstance(s, ir.SetSlot):
                 ctx.cache.pop(s.slot, None)
 
-    SCALAR_OPS = {
+    SCALAR_OPS = frozenset({
         "iadd", "isub", "imul", "idiv", "imod", "ineg", "iabs", "imin", "imax",
         "ilt", "ile", "igt", "ige", "ieq", "ine", "rlt", "rle", "rgt", "rge", "req", "rne",
         "beq", "bne", "seq_str", "sne_str", "int2real", "pow", "fn2", "length",
         "num_active", "num_strands", "num_stable",
-    }
-    TENSOR_OPS = {
+    })
+    TENSOR_OPS = frozenset({
         "add", "sub", "neg", "mul", "scale", "div", "inner", "outer", "colon", "cross", "norm",
         "normalize", "trace", "det", "inv", "transpose", "modulate", "pow_int", "clamp",
         "lerp3", "lerp5", "index", "conv", "grad", "diff_outer", "divergence", "curl", "lift",
-    }
+    })
 
     def prim(self, e: A.Prim, b: ir.Builder, ctx: Ctx) -> ir.Temp:
         op = e.op
@@ -351,7 +360,7 @@ class Translator:
         if o is not None and ir.always_exits(bo.body()):
             ctx.facts = ctx.facts | f_true
 
-    ASSIGN_OPS = {"+=": "add", "-=": "sub", "*=": "*", "/=": "/", "%=": "imod"}
+    ASSIGN_OPS = MappingProxyType({"+=": "add", "-=": "sub", "*=": "*", "/=": "/", "%=": "imod"})
 
     def assign(self, s: A.Assign, b: ir.Builder, ctx: Ctx) -> None:
         slot = ctx.env.get(s.name) or self.state.get(s.name) or self.globals.get(s.name) \
@@ -404,7 +413,7 @@ class Translator:
         gctx = Ctx(self.global_env(), {})
         for d in p.decls:
             if isinstance(d, A.GlobalDecl):
-                if isinstance(d.ty, FieldTy) or isinstance(d.ty, KernelTy):
+                if isinstance(d.ty, FieldTy | KernelTy):
                     self.field_defs[d.name] = d.init
                     continue
                 slot = ir.Slot("global", d.name, d.ty)
@@ -536,5 +545,3 @@ def _stem(path: str) -> str:
 def translate(prog: A.Program) -> ir.Module:
     return Translator(prog).module()
 
-
-_ = (replace, TensorTy)

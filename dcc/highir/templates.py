@@ -155,7 +155,7 @@ def lerp5(sh: Shape) -> E.Ein:
 
 def inverse(d: int) -> E.Ein:
     """2×2: (tr(A)·I − A)/det A; 3×3 (Cayley–Hamilton): [½(tr²A − tr A²)·I − tr A·A + A²]/det A."""
-    A_ = lambda i, j: E.Tensor(0, (i, j))  # noqa: E731
+    A_ = lambda i, j: E.Tensor(0, (i, j))
     i, j = E.V(0), E.V(1)
     half = E.Const(Fraction(1, 2))
     tr = E.Sum(((2, 0, d - 1),), A_(E.V(2), E.V(2)))
@@ -187,7 +187,7 @@ def field_images(e: A.Expr, field_defs: dict[str, A.Expr]) -> tuple[tuple[str, i
             case A.Var(name=n) if n in field_defs:
                 visit(field_defs[n])
             case A.Prim(op="conv", args=args):
-                img = args[0] if not isinstance(args[0].ty, type(None)) else args[1]
+                img = args[0] if not (args[0].ty is None) else args[1]
                 kern = next((str(v) for k, v in x.attrs if k == "kernel"), None)
                 if kern is None:
                     kv = next(a for a in args if isinstance(a, A.Var) and a.name in KERNELS)

@@ -12,6 +12,7 @@ not folded, so float results match what C computes at run time.
 
 from __future__ import annotations
 
+import math
 from collections import ChainMap
 
 from dcc import ir
@@ -47,7 +48,7 @@ class LowBuilder:
     # ------------------------------------------------------------ values
 
     def const(self, ty: object, value: object) -> ir.Temp:
-        key = ("const", ty, value if not isinstance(value, float) or value == value else "nan")
+        key = ("const", ty, "nan" if isinstance(value, float) and math.isnan(value) else value)
         if key in self.table:
             return self.table[key]
         t = self.temp(ty)

@@ -95,7 +95,7 @@ class Lowerer:
             case ir.SetSlot(slot=slot, value=v):
                 for cs, t in zip(component_slots(slot), env[v].elems):
                     lb.emit(ir.SetSlot(cs, t))
-            case ir.If(cond=c, then=t, other=o, phis=phis):
+            case ir.If():
                 self.if_stmt(s, env, lb)
             case ir.Loop(var=v, lo=lo, hi=hi, body=b):
                 bb = lb.nested()
@@ -244,7 +244,7 @@ class Lowerer:
         def ix(i) -> int:
             return env[i.i] if isinstance(i, E.V) else i.k
 
-        rec = lambda x: self.term(x, env, args, lb)  # noqa: E731
+        rec = lambda x: self.term(x, env, args, lb)
         match t:
             case E.Const(value=v):
                 return lb.real(float(v))

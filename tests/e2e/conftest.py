@@ -21,7 +21,7 @@ class Compiled:
 
     def run(self, *args: str, check: bool = True) -> subprocess.CompletedProcess:
         r = subprocess.run([str(self.exe), *map(str, args)], cwd=self.workdir,
-                           capture_output=True, text=True, timeout=300)
+                           capture_output=True, text=True, timeout=300, check=False)
         if check and r.returncode != 0:
             raise AssertionError(f"{self.exe.name} failed ({r.returncode}):\n{r.stderr}")
         return r
@@ -33,7 +33,7 @@ class Compiled:
 
 def dcc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "dcc", *map(str, args)], cwd=cwd or ROOT,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, check=False)
 
 
 @pytest.fixture

@@ -11,13 +11,16 @@ from dcc.lowir.from_mid import LV, Lowerer
 from dcc.types import REAL, KernelTy, TensorTy
 from tests.oracles.kernels_np import get_kernel
 
+OPS = {"radd": lambda a, b: a + b, "rmul": lambda a, b: a * b, "rsub": lambda a, b: a - b}
+
 
 def run(stmts, env):
     for s in stmts:
         assert isinstance(s, ir.Let)
-        a = [env[x] for x in s.args]
-        env[s.dst] = {"const": lambda: s.attr("value"), "radd": lambda: a[0] + a[1],
-                      "rmul": lambda: a[0] * a[1], "rsub": lambda: a[0] - a[1]}[s.op]()
+        if s.op == "const":
+            env[s.dst] = s.attr("value")
+        else:
+            env[s.dst] = OPS[s.op](*(env[x] for x in s.args))
     return env
 
 
