@@ -67,8 +67,28 @@ def main() -> None:
     print(f"render -n 1         {m1:8.3f} s (median of {a.repeat})")
     print(f"render -n 2         {m2:8.3f} s (median of {a.repeat})")
     print(f"2-thread speedup    {m1 / m2:8.2f}x")
-    print(f"numpy baseline      {tnp:8.3f} s (measured at {a.numpy_res}^2, scaled by pixel count)")
-    print(f"dcc -n 2 vs numpy   {tnp / m2:8.1f}x faster")
+    print(f"numpy, optimized    {tnp:8.3f} s (bench/numpy_fig2.py at {a.numpy_res}^2, scaled by pixels)")
+    print(f"numpy, lockstep     {tlock:8.3f} s (tests/oracles/raycast_np.py at {small}^2, scaled)")
+    print(f"dcc -n 2 vs numpy   {tnp / m2:8.1f}x (optimized), {tlock / m2:8.1f}x (lockstep) faster")
+    print(f"reference-comparable work (bspln5, 60^3 volume, 400x400, rayStep 0.01, -n 2): "
+          f"{ref:.3f} s (the original compiler's code: about 7 s on this class of machine)")
+
+
+def reference_comparable(td: Path, env: dict) -> float:
+    """The paper-style renderer the original compiler's figure refers to: bspln5 on 60^3."""
+    text = (ROOT / "programs/paper/fig2.diderot").read_text()
+    text = text.replace("field#2(3)[] F = bspln3", "field#4(3)[] F = bspln5")
+    src = td / "fig2_bspln5.diderot"
+    src.write_text(text)
+    exe = td / "fig2_bspln5"
+    subprocess.run([sys.executable, "-m", "dcc", str(src), "-o", str(exe)], check=True, env=env)
+    vol = td / "mobius60.nrrd"
+    synth.write_nrrd(synth.mobius(shape=(60, 60, 60), spacing=1 / 30), vol)
+    cam = synth.MOBIUS_CAMERA
+    args = [str(exe), "-camEye", *map(str, cam.camEye), "-camDepth", str(cam.camDepth),
+            "-camFOV", str(cam.camFOV), "-imgRes", "400", "-rayStep", "0.01", "-thick", str(cam.thick),
+            "-v0", str(cam.v0), "-vol", str(vol), "-o", str(td / "o5.nrrd"), "-n", "2"]
+    return statistics.median(timed(args) for _ in range(3))
 
 
 if __name__ == "__main__":
