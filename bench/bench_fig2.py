@@ -57,9 +57,17 @@ def main() -> None:
         t2 = [timed(args + ["-n", "2"]) for _ in range(a.repeat)]
         sys.path.insert(0, str(ROOT / "bench"))
         from numpy_fig2 import render
+
+        from tests.oracles.raycast_np import render_file
         t0 = time.perf_counter()
-        render(str(vol), cam.camEye, 0 + cam.camDepth, cam.camFOV, a.numpy_res, a.step, cam.thick, cam.v0)
+        render(str(vol), cam.camEye, cam.camDepth, cam.camFOV, a.numpy_res, a.step, cam.thick, cam.v0)
         tnp = (time.perf_counter() - t0) * (a.res / a.numpy_res) ** 2
+        small = 48
+        t0 = time.perf_counter()
+        render_file(vol, camEye=cam.camEye, camDepth=cam.camDepth, camFOV=cam.camFOV, imgRes=small,
+                    rayStep=a.step, thick=cam.thick, v0=cam.v0)
+        tlock = (time.perf_counter() - t0) * (a.res / small) ** 2
+        ref = reference_comparable(td, env)
     m1, m2 = statistics.median(t1), statistics.median(t2)
     print(f"Fig. 2, Möbius 64x64x32, {a.res}x{a.res}, rayStep {a.step}")
     print(f"compile cold        {cold:8.3f} s")

@@ -61,6 +61,16 @@ def after(opts: Options, phase: str, mod):
 
 def compile_program(opts: Options, timings: dict[str, float] | None = None) -> dict:
     """Run the phases opts asks for; returns what they produced (keyed by phase)."""
+    timings = {} if timings is None else timings
+    text = Path(opts.source).read_text(encoding="utf-8")
+    src = Source(opts.source, text)
+    res: dict = {"source": src}
+    quick = (_quick_key(text, opts) if opts.output and opts.use_cache and not (opts.emit_c or opts.check_ir)
+             else None)
+    if quick is not None and _install_cached(quick, Path(opts.output)):
+        res["cached"] = True
+        return res
+    # the phases are imported only when a program is really compiled
     from dcc import irprint
     from dcc.codegen_c.build import build_executable
     from dcc.codegen_c.emit import emit_module
@@ -71,16 +81,6 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     from dcc.midir.from_high import expand_probes
     from dcc.parser import parse
     from dcc.typecheck import check
-
-    timings = {} if timings is None else timings
-    text = Path(opts.source).read_text(encoding="utf-8")
-    src = Source(opts.source, text)
-    res: dict = {"source": src}
-    quick = (_quick_key(text, opts) if opts.output and opts.use_cache and not (opts.emit_c or opts.check_ir)
-             else None)
-    if quick is not None and _install_cached(quick, Path(opts.output)):
-        res["cached"] = True
-        return res
     prog = run_phase("parse", timings, parse, text, opts.source)
     typed = run_phase("typecheck", timings, check, prog, src)
     res["typed"] = typed
