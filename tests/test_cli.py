@@ -1,0 +1,62 @@
+"""The dcc command line: --check on every paper program, diagnostics and exit codes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dcc import driver
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = sorted((ROOT / "programs/paper").glob("*.diderot"))
+
+
+def dcc(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dcc", *map(str, args)], capture_output=True,
+                          text=True, cwd=ROOT, check=False)
+
+
+def test_paper_programs_all_check():
+    assert len(PAPER) >= 9
+    for p in PAPER:
+        r = dcc("--check", p)
+        assert r.returncode == 0 and r.stderr == "", (p.name, r.stderr)
+
+
+def test_user_error_exits_1_with_location_and_caret(tmp_path):
+    bad = tmp_path / "bad.diderot"
+    bad.write_text("input vec3 a;\nvec3 b = a + 1.5;\nstrand s(int i) { output real o = 0; "
+                   "update { stabilize; } }\ninitially [ s(i) | i in 0..1 ];\n")
+    r = dcc("--check", bad)
+    assert r.returncode == 1
+    first, src, caret = r.stderr.splitlines()[:3]
+    assert first.startswith(f"{bad}:2:10: error:")
+    assert "vec3" in first and "real" in first
+    assert src.strip() == "vec3 b = a + 1.5;" and caret.strip().startswith("^")
+    assert "Traceback" not in r.stderr
+
+
+def test_missing_source_file():
+    r = dcc("--check", "no/such/file.diderot")
+    assert r.returncode == 1 and "cannot read" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_compiler_bug_is_an_internal_error_naming_the_phase(monkeypatch, capsys):
+    import dcc.midir.from_high as mid
+
+    def broken(mod):
+        raise KeyError("boom")
+    monkeypatch.setattr(mid, "expand_probes", broken)
+    rc = driver.main([str(ROOT / "programs/paper/fig2.diderot"), "--print-ir", "text", "--ir-stage", "low"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "internal compiler error in phase mid" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("style", ["text", "unicode", "latex"])
+def test_print_ir_every_style_on_fig2(style):
+    r = dcc("--print-ir", style, "--ir-stage", "mid", ROOT / "programs/paper/fig2.diderot")
+    assert r.returncode == 0 and "load_nbhd" in r.stdout
