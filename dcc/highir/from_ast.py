@@ -25,6 +25,7 @@ from dcc import ast as A
 from dcc import ir
 from dcc.diagnostics import CompileError, Diagnostic, Span
 from dcc.highir.templates import ein_for, field_images
+from dcc.typecheck.checker import returns
 from dcc.types import (
     BOOL,
     INT,
@@ -290,7 +291,7 @@ class Translator:
         """Translate statements; after one that may return, the rest runs under !done."""
         for i, s in enumerate(stmts):
             self.stmt(s, b, ctx)
-            if _always_returns(s):
+            if returns(s):
                 return
             if _has_return(s) and i + 1 < len(stmts):
                 done = self.read_slot(ctx.env["$done"], b, ctx)
@@ -496,17 +497,6 @@ def _has_return(s: A.Stmt) -> bool:
             return _has_return(t) or (o is not None and _has_return(o))
         case A.Foreach(body=bd):
             return _has_return(bd)
-    return False
-
-
-def _always_returns(s: A.Stmt) -> bool:
-    match s:
-        case A.Return():
-            return True
-        case A.Block(stmts=ss):
-            return any(_always_returns(x) for x in ss)
-        case A.If(then=t, other=o):
-            return o is not None and _always_returns(t) and _always_returns(o)
     return False
 
 
