@@ -67,3 +67,13 @@ def test_fig2_threads_bitwise_identical(compile_program, mobius):
     exe.run(*render_args(mobius, 64, "two.nrrd"), "-n", 2)
     a, b = exe.output("one.nrrd"), exe.output("two.nrrd")
     assert a.tobytes() == b.tobytes()
+
+
+def test_step_limit_leaves_rays_unfinished(compile_program, mobius):
+    """-l N stops every strand after N updates; unfinished rays are still written
+    (an array writes every alive strand), with their initial rgba [0,0,0,0]."""
+    exe = compile_program(fig2_text(), "fig2")
+    exe.run(*render_args(mobius, 16, "short.nrrd"), "-l", 5)
+    assert not np.any(exe.output("short.nrrd"))
+    exe.run(*render_args(mobius, 16, "full.nrrd"), "-v")
+    assert np.any(exe.output("full.nrrd"))

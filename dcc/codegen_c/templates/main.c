@@ -54,12 +54,16 @@ static void dcc_update_block(void *vctx, uint32_t begin, uint32_t end, int worke
     for (uint32_t i = begin; i < end; i++) {
         if (ctx->status[i] != DCC_ST_ACTIVE) continue;
         uint32_t n = ctx->steps[i];
+        /* a private copy of the state: nothing else can alias it, so the compiler
+         * keeps it in registers across the strand's whole run */
+        dcc_strand_t st = ctx->S[i];
         while (ctx->limit == 0 || n < ctx->limit) {
-            int r = dcc_strand_update(ctx->G, &ctx->S[i]);
+            int r = dcc_strand_update(ctx->G, &st);
             n++;
             if (r == DCC_STABILIZE) { ctx->status[i] = DCC_ST_STABLE; break; }
             if (r == DCC_DIE) { ctx->status[i] = DCC_ST_DEAD; break; }
         }
+        ctx->S[i] = st;
         ctx->steps[i] = n;
     }
 }
