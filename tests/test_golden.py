@@ -56,3 +56,28 @@ def test_guarded_probe_has_no_bounds_test():
     # a Hessian needs orders 0..2 on every axis and no more
     assert mid.count("= kernel_weights(") == 9
     assert "order=3" not in mid
+
+
+def test_inside_on_another_image_or_smaller_support_keeps_the_bounds_test(tmp_path):
+    """inside(x, G) says nothing about F's image, and inside with a tent (support 1)
+    does not cover a bspln3 probe (support 2): both probes keep their test."""
+    src = tmp_path / "p.diderot"
+    src.write_text("""
+input image(3)[] a ("a");
+input image(3)[] b ("b");
+field#2(3)[] F = bspln3 ⊛ a;
+field#0(3)[] G = tent ⊛ b;
+field#0(3)[] H = tent ⊛ a;
+strand s(int i) {
+  output real v = 0;
+  update {
+    vec3 x = [0.1*real(i), 0, 0];
+    if (inside(x, G)) { v = F(x); }
+    if (inside(x, H)) { v += F(x); }
+    stabilize;
+  }
+}
+initially [ s(i) | i in 0..1 ];
+""")
+    mid = compile_program(Options(source=str(src), print_ir="text", ir_stage="mid"))["ir_text"]
+    assert mid.count("= probe_ok(") == 2
