@@ -60,3 +60,17 @@ def test_compiler_bug_is_an_internal_error_naming_the_phase(monkeypatch, capsys)
 def test_print_ir_every_style_on_fig2(style):
     r = dcc("--print-ir", style, "--ir-stage", "mid", ROOT / "programs/paper/fig2.diderot")
     assert r.returncode == 0 and "load_nbhd" in r.stdout
+
+
+@pytest.mark.parametrize("name", ["fig2.diderot", "appC_hessian.diderot"])
+def test_generated_c_is_deterministic_across_processes(tmp_path, name):
+    import os
+    texts = []
+    for seed in ("1", "2"):
+        out = tmp_path / f"{seed}.c"
+        r = subprocess.run([sys.executable, "-m", "dcc", str(ROOT / "programs/paper" / name),
+                            "--emit-c", str(out), "--stop-after", "c"], capture_output=True, text=True,
+                           cwd=ROOT, check=False, env=dict(os.environ, PYTHONHASHSEED=seed))
+        assert r.returncode == 0, r.stderr
+        texts.append(out.read_text())
+    assert texts[0] == texts[1]

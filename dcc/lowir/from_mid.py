@@ -20,6 +20,7 @@ from itertools import product
 from dcc import ein as E
 from dcc import ir
 from dcc.diagnostics import InternalError
+from dcc.ein.traverse import free_vars
 from dcc.kernels import KERNELS
 from dcc.lowir.builder import LowBuilder
 from dcc.types import BOOL, INT, REAL, STRING, ImageTy, KernelTy, SeqTy, TensorTy
@@ -72,6 +73,8 @@ class Lowerer:
     def __init__(self, counter: list[int]):
         self.counter = counter
         self.taken: dict[ir.Temp, tuple[bool, dict]] = {}
+        self.free: dict[int, tuple[int, ...]] = {}
+        self.memo: dict = {}
 
     # ------------------------------------------------------------ bodies
 
@@ -235,16 +238,29 @@ class Lowerer:
 
     def ein(self, e: E.Ein, args: list[LV], lb: LowBuilder) -> LV:
         out = []
+        self.memo, self.free = {}, {}   # keyed by id(): the terms of e stay alive meanwhile
         for idx in product(*(range(n) for n in e.index)):
             env = dict(enumerate(idx))
             out.append(self.term(e.body, env, args, lb))
         return LV(tuple(e.index), tuple(out))
 
     def term(self, t: E.Term, env: dict[int, int], args: list[LV], lb: LowBuilder) -> ir.Temp:
+        """Scalar value of term t at the index values env (memoized on t and the
+        values of its free index variables, so shared subterms are walked once)."""
+        fv = self.free.get(id(t))
+        if fv is None:
+            fv = self.free[id(t)] = tuple(sorted(free_vars(t)))
+        key = (id(t), tuple(env[v] for v in fv))
+        hit = self.memo.get(key)
+        if hit is None:
+            hit = self.memo[key] = self.term_value(t, env, args, lb)
+        return hit
+
+    def term_value(self, t: E.Term, env: dict[int, int], args: list[LV], lb: LowBuilder) -> ir.Temp:
         def ix(i) -> int:
             return env[i.i] if isinstance(i, E.V) else i.k
 
-        rec = lambda x: self.term(x, env, args, lb)
+        rec = lambda x: self.term(x, env, args, lb)  # noqa: E731
         match t:
             case E.Const(value=v):
                 return lb.real(float(v))
