@@ -68,6 +68,7 @@ def main() -> None:
                     rayStep=a.step, thick=cam.thick, v0=cam.v0)
         tlock = (time.perf_counter() - t0) * (a.res / small) ** 2
         ref = reference_comparable(td, env)
+        scaling = [(r, *time_and_rss(args, r)) for r in (128, 256, 512)]
     m1, m2 = statistics.median(t1), statistics.median(t2)
     print(f"Fig. 2, Möbius 64x64x32, {a.res}x{a.res}, rayStep {a.step}")
     print(f"compile cold        {cold:8.3f} s")
@@ -78,8 +79,21 @@ def main() -> None:
     print(f"numpy, optimized    {tnp:8.3f} s (bench/numpy_fig2.py at {a.numpy_res}^2, scaled by pixels)")
     print(f"numpy, lockstep     {tlock:8.3f} s (tests/oracles/raycast_np.py at {small}^2, scaled)")
     print(f"dcc -n 2 vs numpy   {tnp / m2:8.1f}x (optimized), {tlock / m2:8.1f}x (lockstep) faster")
+    print("scaling with image size (-n 2): res, wall s, max RSS MiB, ns per ray")
+    for r, wall, rss in scaling:
+        print(f"    {r:4d}  {wall:7.3f}  {rss:7.1f}  {wall / r / r * 1e9:8.0f}")
     print(f"reference-comparable work (bspln5, 60^3 volume, 400x400, rayStep 0.01, -n 2): "
           f"{ref:.3f} s (the original compiler's code: about 7 s on this class of machine)")
+
+
+def time_and_rss(args: list[str], res: int) -> tuple[float, float]:
+    """Wall time and peak resident memory of one render at res x res (GNU time)."""
+    a = list(args)
+    a[a.index("-imgRes") + 1] = str(res)
+    r = subprocess.run(["/usr/bin/time", "-f", "%e %M", *a, "-n", "2"], capture_output=True,
+                       text=True, check=True)
+    wall, kib = r.stderr.split()[-2:]
+    return float(wall), float(kib) / 1024
 
 
 def reference_comparable(td: Path, env: dict) -> float:

@@ -1,9 +1,9 @@
 """The paper's Fig. 2 volume renderer compiled by dcc, against an independent numpy ray caster.
 
 The oracle (tests/oracles/raycast_np.py) marches the same sample positions in
-float64.  With --double the images agree to rounding; in float (the default)
-a sample whose opacity sits exactly at the atent cut-off can flip, so the
-float comparison bounds the mean error tightly and counts differing pixels.
+float64.  With --double the images agree to 1e-12; in float (the default) the
+bound is on the mean error (tight) and the maximum (looser: a sample whose
+opacity sits at the atent cut-off can flip in float32).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def test_fig2_double_matches_numpy(compile_program, mobius):
     want = oracle(mobius)
     assert got.shape == (RES, RES, 4)
     assert np.count_nonzero(want[..., 3] > 0.05) > RES * RES // 20, "the strip must be visible"
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 def test_fig2_float_matches_numpy(compile_program, mobius):
@@ -57,8 +57,9 @@ def test_fig2_float_matches_numpy(compile_program, mobius):
     got = exe.output("rgba.nrrd").astype(np.float64)
     want = oracle(mobius)
     diff = np.abs(got - want)
-    assert diff.mean() < 2e-4
-    assert np.count_nonzero(diff > 1e-3) <= RES * RES // 100
+    # measured at 64x64: max 3.0e-4, mean 1.9e-6 (float32 arithmetic, float64 oracle)
+    assert diff.mean() < 2e-5
+    assert diff.max() < 5e-3
 
 
 def test_fig2_threads_bitwise_identical(compile_program, mobius):
