@@ -372,12 +372,18 @@ def _main(mod: ir.Module, source_name: str) -> str:
         "NOUTPUTS": str(len(outputs)),
         "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}.nrrd"}},' for st in outputs),
         "NITERS": str(len(mod.iter_names)),
+        "PRINTS": "1" if _strands_print(mod) else "0",
         "INIT_CALL": _init_call(len(mod.iter_names)),
         "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names)) for i, st in enumerate(outputs)),
     }
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)
     return tpl.replace("@@BOOL_FIELDS_DECL@@", "")
+
+
+def _strands_print(mod: ir.Module) -> bool:
+    return any(isinstance(s, ir.Print) for f in mod.funcs if f.name in ("strand_init", "update", "stabilize")
+               for s in ir.walk(f.body))
 
 
 def _image_load(n: str, ty: ImageTy) -> str:

@@ -122,7 +122,10 @@ int main(int argc, char **argv)
     ctx.steps = calloc(nstrands ? nstrands : 1, sizeof(uint32_t));
     ctx.limit = opts.limit;
     if (!ctx.S || !ctx.status || !ctx.steps) { fprintf(stderr, "%s: out of memory for %zu strands\n", prog, nstrands); return 1; }
-    dcc_pool *pool = dcc_pool_new(opts.nworkers);
+    /* Strands that print run one after another, each to completion, so the text
+     * appears in strand order whatever -n says (deterministic, as the reference's
+     * sequential target prints). */
+    dcc_pool *pool = dcc_pool_new(@@PRINTS@@ ? 1 : opts.nworkers);
     if (!pool) { fprintf(stderr, "%s: cannot start worker threads\n", prog); return 1; }
     if (opts.verbose) fprintf(stderr, "%s: %zu strands, %d workers\n", prog, nstrands, dcc_pool_nworkers(pool));
     dcc_pool_for(pool, (uint32_t)nstrands, 0, dcc_init_block, &ctx);
