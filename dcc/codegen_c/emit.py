@@ -23,7 +23,6 @@ from dcc.lowir.from_mid import scalar_of, shape_of
 from dcc.types import (
     BOOL,
     INT,
-    REAL,
     STRING,
     BoolTy,
     ImageTy,
@@ -430,4 +429,3 @@ def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
     }}"""
 
 
-_ = (REAL, field)

@@ -19,7 +19,6 @@ Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 from dcc import ast as A
 from dcc import ir
@@ -361,33 +360,13 @@ class Translator:
         if o is not None and ir.always_exits(bo.body()):
             ctx.facts = ctx.facts | f_true
 
-    ASSIGN_OPS = MappingProxyType({"+=": "add", "-=": "sub", "*=": "*", "/=": "/", "%=": "imod"})
-
     def assign(self, s: A.Assign, b: ir.Builder, ctx: Ctx) -> None:
+        """x = e (the checker has already desugared x op= e into x = x op e)."""
         slot = ctx.env.get(s.name) or self.state.get(s.name) or self.globals.get(s.name) \
             or self.inputs.get(s.name)
-        if not isinstance(slot, ir.Slot):
-            raise unsupported(s.span, f"assignment to '{s.name}'")
-        v = self.expr(s.value, b, ctx)
-        if s.op != "=":
-            cur = self.read_slot(slot, b, ctx)
-            v = self.combine(self.ASSIGN_OPS[s.op], cur, v, slot.ty, b, ctx, s.span)
-        self.write_slot(slot, v, b, ctx)
-
-    def combine(self, op: str, cur: ir.Temp, v: ir.Temp, ty: Type, b: ir.Builder, ctx: Ctx,
-                span: Span) -> ir.Temp:
-        if ty == INT:
-            iop = {"add": "iadd", "sub": "isub", "*": "imul", "/": "idiv", "imod": "imod"}[op]
-            return b.let(INT, iop, (cur, v))
-        if v.ty == INT:
-            v = b.let(REAL, "int2real", (v,))
-        if op in ("add", "sub"):
-            return self.ein(b, op, [cur, v], {}, ty, ctx, span)
-        if op == "*":
-            if ty == REAL:
-                return self.ein(b, "mul", [cur, v], {}, ty, ctx, span)
-            return self.ein(b, "scale", [v, cur], {}, ty, ctx, span)
-        return self.ein(b, "div", [cur, v], {}, ty, ctx, span)
+        if not isinstance(slot, ir.Slot) or s.op != "=":
+            raise unsupported(s.span, f"assignment '{s.op}' to '{s.name}'")
+        self.write_slot(slot, self.expr(s.value, b, ctx), b, ctx)
 
     # ------------------------------------------------------------ program
 

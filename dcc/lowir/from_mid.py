@@ -260,7 +260,7 @@ class Lowerer:
         def ix(i) -> int:
             return env[i.i] if isinstance(i, E.V) else i.k
 
-        rec = lambda x: self.term(x, env, args, lb)  # noqa: E731
+        rec = lambda x: self.term(x, env, args, lb)
         match t:
             case E.Const(value=v):
                 return lb.real(float(v))

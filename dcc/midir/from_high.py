@@ -30,7 +30,7 @@ from dcc import ir
 from dcc.ein.traverse import children, map_children, map_params
 from dcc.ein.traverse import walk as walk_term
 from dcc.kernels import KERNELS
-from dcc.types import BOOL, INT, REAL, FieldTy, ImageTy, KernelTy, SeqTy, TensorTy
+from dcc.types import BOOL, INT, FieldTy, ImageTy, KernelTy, SeqTy, TensorTy
 
 
 @dataclass
@@ -324,4 +324,3 @@ def expand_probes(mod: ir.Module) -> ir.Module:
     return mod.with_funcs(funcs, "mid", counter[0])
 
 
-_ = REAL
