@@ -418,7 +418,7 @@ def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
         {comp_axes}
         for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)extent[a]; kinds[na] = "space"; na++; }}
         {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nstrands ? nstrands : 1));
-        if (!buf) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto done; }}
+        if (!buf) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto unwrite; }}
         for (size_t k = 0; k < nstrands; k++)
             for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
         (void)0;
@@ -426,6 +426,8 @@ def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
             fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
         }}
         free(buf);
+        if (rc) goto unwrite;
+        nwritten++;
     }}"""
 
 

@@ -73,3 +73,13 @@ def test_help_lists_inputs_with_descriptions(fig2):
     assert r.returncode == 0
     assert "camEye" in r.stdout and "Camera look-from point" in r.stdout
     assert "rayStep" in r.stdout and "Sampling distance on central ray" in r.stdout
+
+
+def test_failed_output_leaves_no_partial_results(compile_program):
+    exe = compile_program("strand s(int i) {\n  output real a = real(i);\n  output real b = 2.0*real(i);\n"
+                          "  update { stabilize; }\n}\ninitially [ s(i) | i in 0..3 ];\n", "two")
+    r = exe.run("-o-a", "a.nrrd", "-o-b", "no/such/dir/b.nrrd", check=False)
+    assert "b.nrrd" in one_line_error(r)
+    assert not (exe.workdir / "a.nrrd").exists()
+    exe.run("-o-a", "a.nrrd", "-o-b", "b.nrrd")
+    assert list(exe.output("b.nrrd")) == [0.0, 2.0, 4.0, 6.0]

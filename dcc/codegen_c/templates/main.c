@@ -137,9 +137,14 @@ int main(int argc, char **argv)
         for (size_t k = 0; k < nstrands; k++) if (ctx.steps[k] > maxs) maxs = ctx.steps[k];
         fprintf(stderr, "%s: done after %u steps\n", prog, maxs);
     }
+    int nwritten = 0;
 @@WRITE_OUTPUTS@@
     if (opts.timing) printf("usr=%f\n", dcc_time_now() - t0);
     goto done;
+unwrite:
+    /* an output could not be written: remove the ones that were, so no partial
+     * set of results is left behind */
+    for (int k = 0; k < nwritten; k++) remove(outputs[k].path);
 done:
     free(ctx.S); free(ctx.status); free(ctx.steps);
 @@IMAGE_FREES@@
