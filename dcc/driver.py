@@ -81,8 +81,10 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     from dcc.midir.from_high import expand_probes
     from dcc.parser import parse
     from dcc.typecheck import check
+    from dcc.typecheck.ranges import check_int_literals
     prog = run_phase("parse", timings, parse, text, opts.source)
     typed = run_phase("typecheck", timings, check, prog, src)
+    check_int_literals(typed, 64 if opts.long_int else 32)
     res["typed"] = typed
     if opts.check_only:
         return res
@@ -110,7 +112,7 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     if opts.output is None:
         return res
     res["cached"] = run_phase("build", timings, build_executable, c_text, Path(opts.output),
-                              opts.double, opts.use_cache)
+                              opts.double, opts.use_cache, opts.long_int)
     if quick is not None:
         _remember(quick, Path(opts.output))
     return res
@@ -122,7 +124,7 @@ def _quick_key(text: str, opts: Options) -> str:
     import hashlib
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256(text.encode())
-    h.update(f"double={opts.double}".encode())
+    h.update(f"double={opts.double} long_int={opts.long_int}".encode())
     for sub in ("dcc", "grammar", "runtime"):
         for f in sorted((root / sub).rglob("*")):
             if f.suffix in (".py", ".lark", ".c", ".h") and f.is_file():
@@ -160,6 +162,7 @@ def parse_args(argv: list[str]) -> Options:
     ap.add_argument("--ir-stage", choices=tuple(IR_STAGES), default="high", help="IR stage for --print-ir")
     ap.add_argument("--emit-c", metavar="FILE", help="also write the generated C to FILE")
     ap.add_argument("--double", action="store_true", help="64-bit reals (default: 32-bit float)")
+    ap.add_argument("--long-int", action="store_true", help="64-bit ints (default: 32-bit)")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
     ap.add_argument("--check-ir", action="store_true", help="check the IR after every phase")
@@ -176,6 +179,7 @@ def parse_args(argv: list[str]) -> Options:
         out = None
     return Options(source=a.source, output=out, check_only=a.check or a.stop_after in ("parse", "typecheck"),
                    print_ir=a.print_ir, ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double,
+                   long_int=a.long_int,
                    use_cache=not a.no_cache, timings=a.timings, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after)
 

@@ -14,6 +14,7 @@ class Options:
     ir_stage: str = "high"           # 'high', 'mid' or 'low'
     emit_c: str | None = None
     double: bool = False
+    long_int: bool = False           # 64-bit int (default 32-bit)
     use_cache: bool = True
     timings: bool = False
     check_ir: bool = False           # run the IR checker after every phase

@@ -74,3 +74,12 @@ def test_generated_c_is_deterministic_across_processes(tmp_path, name):
         assert r.returncode == 0, r.stderr
         texts.append(out.read_text())
     assert texts[0] == texts[1]
+
+
+def test_int_literal_out_of_range(tmp_path):
+    src = tmp_path / "big.diderot"
+    src.write_text("strand s(int i) {\n  output int n = 3000000000 + i;\n  update { stabilize; }\n}\n"
+                   "initially [ s(i) | i in 0..2 ];\n")
+    r = dcc(src, "-o", tmp_path / "big")
+    assert r.returncode == 1
+    assert f"{src}:2:18: error: integer literal 3000000000 does not fit in a 32-bit int" in r.stderr

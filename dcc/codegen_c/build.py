@@ -84,9 +84,10 @@ def runtime_objects(fl: list[str]) -> list[Path]:
     return objs
 
 
-def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = True) -> bool:
+def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = True,
+                     long_int: bool = False) -> bool:
     """Compile and link; returns True when the executable came from the cache."""
-    fl = flags(double)
+    fl = flags(double, long_int)
     key = _hash(c_text, " ".join(fl), runtime_hash(fl))
     cached = cache_dir() / f"exe-{key}"
     if use_cache and cached.exists():

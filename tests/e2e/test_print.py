@@ -29,3 +29,15 @@ def test_print_format_and_order(compile_program, double, tenth):
     assert len(lines) == 21 * 3
     assert lines[0] == "s0 n=1 x=0 t=[0,0.5] b=false"
     assert lines[3 + 1] == f"s1 n=2 x={tenth} t=[1,0.5] b=true"
+
+
+def test_long_int_outputs_64_bit_ints(tmp_path):
+    from tests.e2e.conftest import Compiled, dcc
+    src = tmp_path / "big.diderot"
+    src.write_text("strand s(int i) {\n  output int n = 3000000000 + i;\n  update { stabilize; }\n}\n"
+                   "initially [ s(i) | i in 0..2 ];\n")
+    assert dcc(src, "-o", tmp_path / "big", "--long-int").returncode == 0
+    exe = Compiled(tmp_path / "big", tmp_path)
+    exe.run("-o", "n.nrrd")
+    n = exe.output("n.nrrd")
+    assert n.dtype.itemsize == 8 and list(n) == [3000000000, 3000000001, 3000000002]
