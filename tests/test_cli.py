@@ -83,3 +83,27 @@ def test_int_literal_out_of_range(tmp_path):
     r = dcc(src, "-o", tmp_path / "big")
     assert r.returncode == 1
     assert f"{src}:2:18: error: integer literal 3000000000 does not fit in a 32-bit int" in r.stderr
+
+
+UNSUPPORTED = {
+    "collection": "strand s(int i) { output real o = 0; update { stabilize; } }\n"
+                  "initially { s(i) | i in 0..3 };\n",
+    "global_update": "strand s(int i) { output real o = 0; update { stabilize; } }\n"
+                     "global { real m = max { P.o | P in s.all }; }\ninitially [ s(i) | i in 0..3 ];\n",
+    "dynamic_index": "real{3} L = {1.0, 2.0, 3.0};\nstrand s(int i) { output real o = L{i}; "
+                     "update { stabilize; } }\ninitially [ s(i) | i in 0..2 ];\n",
+    "global_image": "image(3)[] img = image(\"x.nrrd\");\nfield#2(3)[] F = bspln3 ⊛ img;\n"
+                    "strand s(int i) { output real o = F([0,0,0]); update { stabilize; } }\n"
+                    "initially [ s(i) | i in 0..2 ];\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(UNSUPPORTED))
+def test_valid_but_unsupported_programs_are_user_errors(tmp_path, name):
+    """What the back end cannot do yet is a diagnostic at the construct (exit 1), never exit 2."""
+    src = tmp_path / f"{name}.diderot"
+    src.write_text(UNSUPPORTED[name])
+    r = dcc(src, "-o", tmp_path / name)
+    assert r.returncode == 1, r.stderr
+    assert f"{src}:" in r.stderr and "error:" in r.stderr
+    assert "internal compiler error" not in r.stderr and "Traceback" not in r.stderr

@@ -153,8 +153,8 @@ class Translator:
                 return self.ein(b, "identity", [], {"dim": d}, e.ty, ctx, e.span)
             case A.Zeros():
                 return self.ein(b, "zeros", [], {}, e.ty, ctx, e.span)
-            case A.LoadImage(path=p):
-                return b.let(e.ty, "load_image", (), (("path", p),))
+            case A.LoadImage():
+                raise unsupported(e.span, "loading a file other than as an input's default")
             case _:
                 raise unsupported(e.span, type(e).__name__)
 
@@ -229,7 +229,16 @@ class Translator:
         if op in ("evals", "evecs"):
             return b.let(e.ty, op, tuple(args))
         if op == "seq_index":
+            if not isinstance(e.args[1], A.IntLit):
+                raise unsupported(e.span, "indexing a sequence with a run-time index")
             return b.let(e.ty, "seq_index", tuple(args))
+        if op == "length":
+            n = e.args[0].ty.n if isinstance(e.args[0].ty, SeqTy) else None
+            if n is None:
+                raise unsupported(e.span, "the length of a dynamic sequence")
+            return self.const(b, INT, n)
+        if op in ("num_active", "num_strands", "num_stable", "sphere"):
+            raise unsupported(e.span, f"'{op}'")
         if op == "fn1":
             if isinstance(args[0].ty, FieldTy):
                 return self.ein(b, "fn1", args, attrs, e.ty, ctx, e.span)
