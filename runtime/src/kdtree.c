@@ -285,6 +285,8 @@ static uint32_t build_node(dcc_kdtree *t, uint32_t begin, uint32_t end, int dept
 int dcc_kdtree_build(dcc_kdtree *t, const dcc_real *pos, uint32_t n, const uint8_t *alive)
 {
   t->npoints = t->nnodes = 0;
+  if (n == 0) /* queries of an empty tree read no nodes */
+    return 1;
   if (!reserve_points(t, n))
     return 0;
   int dim = t->dim;

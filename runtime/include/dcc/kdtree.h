@@ -69,7 +69,9 @@ int dcc_kdtree_build(dcc_kdtree *t, const dcc_real *pos, uint32_t n, const uint8
 int dcc_kdtree_sphere(const dcc_kdtree *t, const dcc_real *center, dcc_real r, uint32_t self,
                       dcc_idbuf *out);
 
-/* The same query by scanning all n points in index order (alive may be NULL). */
+/* The same query by scanning all n points in index order (alive may be NULL):
+ * the --no-space-partition search, and the tests' oracle.  Also -1 for a
+ * dim outside 1..3. */
 int dcc_brute_sphere(const dcc_real *pos, uint32_t n, const uint8_t *alive, int dim,
                      const dcc_real *center, dcc_real r, uint32_t self, dcc_idbuf *out);
 

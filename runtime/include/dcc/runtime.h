@@ -171,4 +171,6 @@ double dcc_cpu_time(void);
 }
 #endif
 
+#include "dcc/kdtree.h"
+
 #endif /* DCC_RUNTIME_H */
