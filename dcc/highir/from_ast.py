@@ -19,6 +19,7 @@ Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from dcc import ast as A
 from dcc import ir
@@ -395,7 +396,7 @@ class Translator:
                         image_defaults[d.name] = d.default.path
                     elif has_def:
                         self.write_slot(slot, self.expr(d.default, defaults, dctx), defaults, dctx)
-                    infos.append(ir.InputInfo(slot, d.desc or "", has_def, _type_text(d.type)))
+                    infos.append(ir.InputInfo(slot, d.desc or "", has_def, str(d.ty)))
                 case A.FuncDecl():
                     self.funcs[d.name] = d
         ginit = ir.Builder(self.counter)
@@ -503,21 +504,8 @@ def _names_used(node: object) -> set[str]:
     return out
 
 
-def _type_text(t: A.TypeExpr) -> str:
-    if t.name in ("tensor",) and t.shape:
-        base = "tensor[" + ",".join(map(str, t.shape)) + "]"
-    elif t.name == "image":
-        base = f"image({t.dim})[{','.join(map(str, t.shape or ()))}]"
-    else:
-        base = t.name
-    if t.seq is not None:
-        base = _type_text(t.elem) + ("{%s}" % ("" if t.seq[1] is None else t.seq[1])) if t.elem else base
-    return base
-
-
 def _stem(path: str) -> str:
-    import os
-    return os.path.splitext(os.path.basename(path))[0] or "program"
+    return Path(path).stem or "program"
 
 
 def translate(prog: A.Program) -> ir.Module:
