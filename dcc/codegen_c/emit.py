@@ -1,8 +1,10 @@
 """LowIR -> C text (phase `c`).
 
 Expects a LowIR module: scalar temps, component slots (`name#i`), structured
-If/Loop/Exit.  Each temp becomes a `const` C local at its definition; phis are
-declared before their `if` and assigned in both branches; slots become fields
+If/Loop/Exit.  Each temp becomes a C local declared at the top of its function
+(a value computed in one branch may be reused after an If that exports it) and
+assigned once where LowIR defines it; phis are assigned in both branches; slots
+become fields
 of the globals struct `G` (inputs `in_*`, globals `gv_*`), of the strand
 struct `self` (`sv_*`), or C locals (`lv_*`).  Generated names come from temp
 numbers and source names only, so the text is deterministic.  The fixed parts
@@ -377,7 +379,7 @@ def _main(mod: ir.Module, source_name: str) -> str:
     }
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)
-    return tpl.replace("@@BOOL_FIELDS_DECL@@", "")
+    return tpl
 
 
 def _strands_print(mod: ir.Module) -> bool:

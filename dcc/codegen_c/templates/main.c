@@ -68,7 +68,6 @@ static void dcc_update_block(void *vctx, uint32_t begin, uint32_t end, int worke
     }
 }
 
-@@BOOL_FIELDS_DECL@@
 int main(int argc, char **argv)
 {
     static dcc_globals_t Gs;
