@@ -124,7 +124,8 @@ def _quick_key(text: str, opts: Options) -> str:
     import hashlib
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256(text.encode())
-    h.update(f"double={opts.double} long_int={opts.long_int}".encode())
+    import os
+    h.update(f"double={opts.double} long_int={opts.long_int} cc={os.environ.get('CC', 'cc')}".encode())
     for sub in ("dcc", "grammar", "runtime"):
         for f in sorted((root / sub).rglob("*")):
             if f.suffix in (".py", ".lark", ".c", ".h") and f.is_file():
