@@ -81,3 +81,11 @@ initially [ s(i) | i in 0..1 ];
 """)
     mid = compile_program(Options(source=str(src), print_ir="text", ir_stage="mid"))["ir_text"]
     assert mid.count("= probe_ok(") == 2
+
+
+def test_state_nothing_reads_gets_no_storage():
+    """Fig. 2's UVmax, rayU and rayV only initialize rayVec: the strand keeps just
+    what its methods read and its output."""
+    low = compile_program(Options(source=str(GOLDEN.parent.parent / "programs/paper/fig2.diderot"),
+                                  print_ir="text", ir_stage="low"))["low"]
+    assert sorted(st.slot.name for st in low.state) == ["gray", "rayN", "rayVec", "rgba", "tt"]
