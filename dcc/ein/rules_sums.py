@@ -33,7 +33,7 @@ from .terms import (
     Term,
     V,
 )
-from .traverse import fresh_var, mentions, rename_all_binders, subst_index
+from .traverse import fresh_var, mentions, rename_all_binders, subst_index, walk
 
 
 @rule(Sum)
@@ -116,6 +116,9 @@ def _flatten(t: Term, nxt: int) -> tuple[list, list[Term], int]:
 def eps_contract(t: Sum) -> Term | None:
     """Σ_i ε_ijk ε_ilm = δ_jl δ_km - δ_jm δ_kl; Σ_i ε_ij ε_ik = δ_jk (through nested Σ·Π)."""
     var, lo, hi = t.binds[0]
+    # cheap test first: flattening renames every binder, so only do it when two ε use var
+    if sum(1 for f in walk(t.e) if isinstance(f, (Epsilon, Eps2)) and mentions(f, var)) < 2:
+        return None
     binds, fs, _ = _flatten(t.e, fresh_var(t))
     hits = [k for k, f in enumerate(fs) if isinstance(f, (Epsilon, Eps2)) and mentions(f, var)]
     if len(hits) != 2 or type(fs[hits[0]]) is not type(fs[hits[1]]):
