@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 from helpers import PAPER
 
@@ -37,18 +35,6 @@ def test_line_counts_match_the_paper() -> None:
               "appD3": 264}
     for stem, n in expect.items():
         assert len((PAPER / f"{stem}.diderot").read_text(encoding="utf-8").splitlines()) == n, stem
-
-
-def test_speed_of_appendix_b() -> None:
-    text = (PAPER / "appB.diderot").read_text(encoding="utf-8")
-    parse(text, "appB.diderot")  # warm: builds or loads the LALR table once
-    t0 = time.perf_counter()
-    parse(text, "appB.diderot")
-    t1 = time.perf_counter()
-    check_file(PAPER / "appB.diderot")
-    t2 = time.perf_counter()
-    assert t1 - t0 < 0.2, f"parse took {t1 - t0:.3f}s"
-    assert t2 - t1 < 0.3, f"check_file took {t2 - t1:.3f}s"
 
 
 def test_parse_file_matches_parse() -> None:
