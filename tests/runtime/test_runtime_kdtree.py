@@ -8,7 +8,7 @@ distance in the runtime's real type with the runtime's operation order,
 test_kdtree program (stdin mode) builds one tree per dimension, rebuilding it
 for each cloud, and prints both searches' results; rebuilding with n no larger
 than before must not allocate. runtime/tests/test_kdtree.c covers the rest
-(clouds up to 10^5 points, concurrent queries); its timing mode is printed
+(clouds up to 10^5 points, concurrent queries); its timing mode is bench/bench_kdtree.py
 here.
 """
 
@@ -181,12 +181,3 @@ def test_large_clouds_and_rebuilds(builds, run, precision):
             cases.append((p, alive, queries))
             pos = pos + rng.normal(0, 0.01, pos.shape)
     run_cases(builds, run, precision, cases)
-
-
-def test_timing(builds, run, precision, capsys):
-    """The tree against brute force at 10^5 points: printed, not asserted."""
-    proc = run(builds.exe("test_kdtree", precision), "timing")
-    assert proc.returncode == 0, proc.stderr
-    assert "timing (n=100000" in proc.stdout
-    with capsys.disabled():
-        print(f"\n[{precision}] {proc.stdout.splitlines()[0]}")
