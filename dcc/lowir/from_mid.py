@@ -135,9 +135,9 @@ class Lowerer:
             env[p.dst] = LV(vt.shape, dsts)
             if p.dst.ty == BOOL:
                 if lb.consts.get(vt.elems[0]) is True:
-                    self.taken[dsts[0]] = (False, dict(bo.table.maps[0]))
+                    self.taken[dsts[0]] = (False, bo.table.maps[0])  # finished branch: not mutated again
                 elif lb.consts.get(vo.elems[0]) is False:
-                    self.taken[dsts[0]] = (True, dict(bt.table.maps[0]))
+                    self.taken[dsts[0]] = (True, bt.table.maps[0])
         cond = env[s.cond].elems[0]
         merged: dict = {}
         for exits, other_tab, cond_value in ((s.then, bo, False), (s.other, bt, True)):
