@@ -152,7 +152,7 @@ class Expander:
         facts = s.attr("facts") or frozenset()
         args = [self.c(a) for a in s.args]
         params = list(e.params)
-        repl: dict[E.Term, E.Term] = {}
+        repl: dict[tuple, tuple[int, bool]] = {}   # probe key -> (new param, 1-D)
         for pr in _probes(e.body):
             key = (pr.e.img, pr.e.krn, pr.pos, len(pr.e.dx))
             if key in repl:
@@ -161,8 +161,10 @@ class Expander:
             kname = self.kernel_of(args[pr.e.krn])
             pos = args[pr.pos]
             support = KERNELS[kname].support
-            guarded = ctl != "none" or (pos.id, self.image_name(img), support) in facts or any(
-                f[0] == pos.id and f[1] == self.image_name(img) and f[2] >= support for f in facts)
+            name = self.image_name(img)
+            # covered by border control, or by inside(pos, …) on this image with support >= ours
+            guarded = ctl != "none" or any(p == pos.id and i == name and sup >= support
+                                           for p, i, sup in facts)
             site = ProbeSite(img, ctl, kname, pos, guarded)
             w = self.probe(site, len(pr.e.dx), b, memo)
             params.append(E.TenParam(w.ty.shape))
