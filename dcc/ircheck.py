@@ -26,6 +26,7 @@ LOW_OPS = {
     "imod", "ineg", "iabs", "imin", "imax", "rlt", "rle", "rgt", "rge", "req", "rne", "ilt", "ile",
     "igt", "ige", "ieq", "ine", "beq", "bne", "and", "or", "not", "seq_str", "sne_str", "img_M",
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
+    "vconst", "vsplat", "vmul", "vadd", "vdot", "vload_row",
 }
 METHODS = {"update", "stabilize"}
 

@@ -20,8 +20,10 @@ from dcc.diagnostics import InternalError
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "runtime"
-BASE_FLAGS = ["-O3", "-std=c11", "-Wall", "-Wextra", "-pthread", "-ffp-contract=off",
+BASE_FLAGS = ["-O3", "-std=c11", "-Wall", "-Wextra", "-Wno-psabi", "-pthread", "-ffp-contract=off",
               "-fno-math-errno"]
+# -Wno-psabi: the short-vector helpers are static inline, so the note that passing
+# 32-byte vectors (double, 4 lanes) changes the ABI without AVX does not apply
 LIBS = ["-lz", "-lm", "-pthread"]
 
 

@@ -60,7 +60,37 @@ def ctype(ty: object) -> str:
             return "const dcc_image *"
         case ("rarray", _):
             return "dcc_real"
+        case ("vec", n):
+            return f"dcc_vec{vec_width(n)}"
     raise InternalError(f"c: no C type for {ty}")
+
+
+def vec_width(n: int) -> int:
+    """Storage width of an n-lane short vector: the next power of two (unused lanes are 0)."""
+    w = 2
+    while w < n:
+        w *= 2
+    return w
+
+
+def _vdot(n: int) -> str:
+    """Lane products summed left to right, as the scalar code adds them."""
+    w = vec_width(n)
+    total = "p[0]"
+    for i in range(1, n):
+        total = f"({total} + p[{i}])" if i < n - 1 else f"{total} + p[{i}]"
+    return (f"static inline dcc_real dcc_vdot{n}(dcc_vec{w} a, dcc_vec{w} b)\n{{\n"
+            f"    dcc_vec{w} p = a * b;\n    return {total};\n}}")
+
+
+VECTOR_PRELUDE = [
+    "/* short vectors (GCC vector extension) for kernel weights and voxel rows */",
+    *(f"typedef dcc_real dcc_vec{w} __attribute__((vector_size({w} * sizeof(dcc_real))));" for w in (2, 4, 8)),
+    *(_vdot(n) for n in (2, 4, 6)),
+    *(f"static inline dcc_vec{w} dcc_vload{w}(const dcc_real *p)\n{{\n"
+      f"    dcc_vec{w} v;\n    __builtin_memcpy(&v, p, sizeof v);\n    return v;\n}}" for w in (2, 4)),
+    "",
+]
 
 
 def real_lit(v: float) -> str:
@@ -107,8 +137,14 @@ class FuncEmitter:
 
     def declare(self, t: ir.Temp, ctype_: str, n: int = 0) -> str:
         name = self.name(t)
-        self.decls[name] = f"{ctype_} {name}[{n}];" if n else (
-            f"{ctype_}{name} = NULL;" if ctype_.endswith("*") else f"{ctype_} {name} = 0;")
+        if n:
+            self.decls[name] = f"{ctype_} {name}[{n}];"
+        elif ctype_.endswith("*"):
+            self.decls[name] = f"{ctype_}{name} = NULL;"
+        elif ctype_.startswith("dcc_vec"):
+            self.decls[name] = f"{ctype_} {name} = {{0}};"
+        else:
+            self.decls[name] = f"{ctype_} {name} = 0;"
         return name
 
     def temp_decls(self) -> list[C.CStmt]:
@@ -259,6 +295,24 @@ class FuncEmitter:
                 return f"{img}->data[{addr}]"
             case "aget":
                 return f"{a[0]}[{int(s.attr('i'))}]"
+            case "vconst":
+                vals = ", ".join(real_lit(v) for v in s.attr("values"))
+                return f"(dcc_vec{vec_width(s.dst.ty[1])}){{{vals}}}"
+            case "vsplat":
+                n = s.dst.ty[1]
+                return f"(dcc_vec{vec_width(n)}){{{', '.join([a[0]] * n)}}}"
+            case "vmul" | "vadd":
+                return f"{a[0]} {'*' if op == 'vmul' else '+'} {a[1]}"
+            case "vdot":
+                return f"dcc_vdot{s.args[0].ty[1]}({a[0]}, {a[1]})"
+            case "vload_row":
+                img, ix, iy, iz = a
+                n = s.dst.ty[1]
+                addr = f"((size_t)({iz}) * {img}->size[1] + (size_t)({iy})) * {img}->size[0] + (size_t)({ix})"
+                if n == vec_width(n):
+                    return f"dcc_vload{n}(&{img}->data[{addr}])"
+                lanes = ", ".join(f"{img}->data[{addr} + {k}]" for k in range(n))
+                return f"(dcc_vec{vec_width(n)}){{{lanes}}}"
         raise InternalError(f"c: no C form for LowIR op '{op}'")
 
 
@@ -280,6 +334,7 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
              "#include <stdlib.h>", "#include <string.h>", "",
              "#ifdef DCC_DOUBLE", "#define DCC_MATH(fn) fn", "#else", "#define DCC_MATH(fn) fn##f", "#endif",
              "enum { DCC_ACTIVE = 0, DCC_STABILIZE = 1, DCC_DIE = 2 };",
+             *VECTOR_PRELUDE,
              "static FILE *dcc_out;",
              "/* floor to int; NaN and far-out positions map to an index no probe accepts */",
              "static inline dcc_int dcc_ifloor(dcc_real x)",

@@ -75,6 +75,10 @@ class Lowerer:
         self.taken: dict[ir.Temp, tuple[bool, dict]] = {}
         self.free: dict[int, tuple[int, ...]] = {}
         self.memo: dict = {}
+        # what separable sums need to use short vectors, keyed by the LV that
+        # load_nbhd / kernel_weights returned
+        self.nbhd: dict[LV, tuple] = {}
+        self.wsrc: dict[LV, tuple] = {}
 
     # ------------------------------------------------------------ bodies
 
@@ -183,6 +187,8 @@ class Lowerer:
                 return LV((), (lb.const(scalar_of(ty), s.attr("value")),))
             case "copy":
                 return args[0]
+            case "ein" if s.attr("sep") and args[0] in self.nbhd and args[1] in self.wsrc:
+                return self.sep_sum(args, lb)
             case "ein":
                 return self.ein(s.attr("ein"), args, lb)
             case "cons" | "seq_cons":
@@ -358,19 +364,65 @@ class Lowerer:
                 # lanes are (i0, i1, i2) with i0 (x) fastest in memory but first in the index
                 coords = [idx[a][lanes[a]] for a in range(d)] + [zero] * (3 - d)
                 elems.append(lb.op(REAL, "img_load", (im, *coords), (("comp", c),)))
-        return LV(shape + (2 * sup,) * d, tuple(elems))
+        lv = LV(shape + (2 * sup,) * d, tuple(elems))
+        if ctl == "none" and ncomp == 1:   # the x rows are contiguous in memory
+            self.nbhd[lv] = (im, idx, sup, d)
+        return lv
 
     def kernel_weights(self, s: ir.Let, f: LV, lb: LowBuilder) -> LV:
         kern = KERNELS[self.kernel_of[s.args[0]]]
         axis, order = int(s.attr("axis")), int(s.attr("order"))
         fa = f.elems[axis]
-        sup = kern.support
-        out = []
-        for lane in range(2 * sup):
-            o = lane + 1 - sup
-            coeffs = _recenter(kern.coeffs(order)[2 * sup - 1 - lane], -o)
-            out.append(self.horner(coeffs, fa, lb))
-        return LV((2 * sup,), tuple(out))
+        lanes = lane_polynomials(kern, order)
+        lv = LV((len(lanes),), tuple(self.horner(c, fa, lb) for c in lanes))
+        self.wsrc[lv] = (lanes, fa)
+        return lv
+
+    # ------------------------------------------------------------ short vectors
+
+    def sep_sum(self, args: list[LV], lb: LowBuilder) -> LV:
+        """Σ_{i_{d-1}} w_{d-1}[i] … Σ_{i0} w0[i0] V[i0, …] for a scalar image whose
+        support is known to be inside it: each x row is one 2s-wide vector load,
+        dotted with the x weights (one 2s-wide Horner evaluation, lane i holding the
+        polynomial piece of offset i + 1 − s); the y and z sums stay scalar.  Lane by
+        lane and sum by sum this is the arithmetic of the scalar EIN unrolling, so the
+        results are the same bits."""
+        im, idx, sup, d = self.nbhd[args[0]]
+        n = 2 * sup
+        lanes, fx = self.wsrc[args[1]]
+        wx = self.vpoly(lanes, fx, lb)
+        zero = lb.int(0)
+
+        def rows(fixed: dict[int, int]) -> ir.Temp:
+            """The sum over the axes not yet fixed, outermost (z) first, x innermost."""
+            axis = max((a for a in range(1, d) if a not in fixed), default=None)
+            if axis is None:
+                coords = (idx[0][0],) + tuple(idx[a][fixed[a]] for a in range(1, d)) + (zero,) * (3 - d)
+                row = lb.op(("vec", n), "vload_row", (im, *coords))
+                return lb.op(REAL, "vdot", (wx, row))
+            acc = None
+            for i in range(n):
+                val = lb.mul(args[1 + axis].elems[i], rows({**fixed, axis: i}))
+                acc = val if acc is None else lb.add(acc, val)
+            return acc
+
+        return LV((), (rows({}),))
+
+    def vpoly(self, lanes: list[list[Fraction]], x: ir.Temp, lb: LowBuilder) -> ir.Temp:
+        """Horner evaluation of one polynomial per lane as one short-vector value
+        (shorter polynomials padded with leading zero coefficients)."""
+        n = len(lanes)
+        deg = max(len(c) for c in lanes)
+        padded = [list(c) + [Fraction(0)] * (deg - len(c)) for c in lanes]
+        ty = ("vec", n)
+
+        def coef(k: int) -> ir.Temp:
+            return lb.op(ty, "vconst", (), (("values", tuple(float(c[k]) for c in padded)),))
+        acc = coef(deg - 1)
+        xs = lb.op(ty, "vsplat", (x,))
+        for k in range(deg - 2, -1, -1):
+            acc = lb.op(ty, "vadd", (lb.op(ty, "vmul", (acc, xs)), coef(k)))
+        return acc
 
     def horner(self, coeffs: list[Fraction], x: ir.Temp, lb: LowBuilder) -> ir.Temp:
         while len(coeffs) > 1 and coeffs[-1] == 0:
@@ -418,6 +470,19 @@ def _perm_sign(p: tuple[int, int, int]) -> float:
     if len(set(p)) < 3:
         return 0.0
     return 1.0 if p in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
+
+
+def lane_polynomials(kern, order: int) -> list[list[Fraction]]:
+    """For lane i (offset o = i + 1 − s), the coefficients in f of h^(order)(f − o),
+    trailing zero coefficients removed."""
+    s = kern.support
+    out = []
+    for lane in range(2 * s):
+        c = _recenter(kern.coeffs(order)[2 * s - 1 - lane], -(lane + 1 - s))
+        while len(c) > 1 and c[-1] == 0:
+            c = c[:-1]
+        out.append(c)
+    return out
 
 
 def _recenter(coeffs: tuple[Fraction, ...], shift: int) -> list[Fraction]:

@@ -197,7 +197,7 @@ class Expander:
             if orders not in combos:
                 ws = tuple(weights[a, orders[a]] for a in range(d))
                 combos[orders] = self.shared(b, memo, TensorTy(shape), "ein", (vox,) + ws,
-                                             (("ein", _sep_sum(shape, d, s)),))
+                                             (("ein", _sep_sum(shape, d, s)), ("sep", True)))
         dt = self.cons_derivs(combos, d, k, shape, b, memo)
         if k > 0:
             mt = self.shared(b, memo, TensorTy((d, d)) if d > 1 else TensorTy(()), "w2i_transpose", (img,))

@@ -19,13 +19,18 @@ KERNELS = {"tent": 0, "ctmr": 1, "bspln3": 2, "bspln5": 2, "c4hexic": 2}
 CONTINUITY = {"tent": 0, "ctmr": 1, "bspln3": 2, "bspln5": 4, "c4hexic": 4}
 
 
-def probe_program(kernel: str, nderiv: int) -> str:
-    outs = ["  output real v = F(x);"]
-    if nderiv >= 1:
-        outs.append("  output vec3 g = ∇F(x);")
-    if nderiv >= 2:
-        outs.append("  output tensor[3,3] h = ∇⊗∇F(x);")
-    body = "\n".join(outs)
+def probe_program(kernel: str, nderiv: int, guarded: bool = False) -> str:
+    """Outputs x, F(x), ∇F(x), ∇⊗∇F(x).  guarded: the probes run in update under
+    `if (inside(x, F))`, which compiles to the unchecked (short-vector) load path."""
+    exprs = [("real", "v", "F(x)"), ("vec3", "g", "∇F(x)"), ("tensor[3,3]", "h", "∇⊗∇F(x)")][:nderiv + 1]
+    if guarded:
+        decls = "\n".join(f"  output {t} {n} = {'0' if t == 'real' else 'zeros'};" for t, n, _ in exprs)
+        decls = decls.replace("vec3 g = zeros", "vec3 g = [0,0,0]").replace(
+            "tensor[3,3] h = zeros", "tensor[3,3] h = [[0,0,0],[0,0,0],[0,0,0]]")
+        sets = " ".join(f"{n} = {e};" for _, n, e in exprs)
+        body = decls + f"\n  update {{ if (inside(x, F)) {{ {sets} }} stabilize; }}"
+    else:
+        body = "\n".join(f"  output {t} {n} = {e};" for t, n, e in exprs) + "\n  update { stabilize; }"
     return f"""
 input image(3)[] img ("volume");
 input vec3 org ("first probe position");
@@ -34,7 +39,6 @@ field#{CONTINUITY[kernel]}(3)[] F = {kernel} ⊛ img;
 strand probe(int i, int j, int k) {{
   output vec3 x = org + [real(i)*step[0], real(j)*step[1], real(k)*step[2]];
 {body}
-  update {{ stabilize; }}
 }}
 initially [ probe(i, j, k) | k in 0..4, j in 0..5, i in 0..6 ];
 """
@@ -54,12 +58,12 @@ def rotated_volume(seed: int = 1) -> synth.Volume:
     return synth.Volume(data.astype(np.float32), directions, origin)
 
 
-def run_probe(compile_program, tmp_path, vol, kernel, nderiv, double):
+def run_probe(compile_program, tmp_path, vol, kernel, nderiv, double, guarded=False):
     path = tmp_path / "vol.nrrd"
     synth.write_nrrd(vol, path)
     data, M, t = load_nrrd_world(path)
     center = vol.origin + np.array(vol.data.shape) @ vol.directions / 2
-    exe = compile_program(probe_program(kernel, nderiv), double=double)
+    exe = compile_program(probe_program(kernel, nderiv, guarded), double=double)
     org = center - np.array([0.3, 0.25, 0.2])
     outs = [a for n in "xvgh"[:2 + nderiv] for a in (f"-o-{n}", f"{n}.nrrd")]
     exe.run("-img", path, "-org", *org, "-step", 0.1, 0.1, 0.1, *outs)
@@ -73,11 +77,12 @@ def run_probe(compile_program, tmp_path, vol, kernel, nderiv, double):
     return got, want
 
 
+@pytest.mark.parametrize("guarded", [False, True], ids=["checked", "guarded"])
 @pytest.mark.parametrize("double", [False, True], ids=["float", "double"])
 @pytest.mark.parametrize("kernel", list(KERNELS))
-def test_probe_matches_numpy(compile_program, tmp_path, kernel, double):
+def test_probe_matches_numpy(compile_program, tmp_path, kernel, double, guarded):
     nderiv = KERNELS[kernel]
-    got, want = run_probe(compile_program, tmp_path, rotated_volume(), kernel, nderiv, double)
+    got, want = run_probe(compile_program, tmp_path, rotated_volume(), kernel, nderiv, double, guarded)
     rtol = 1e-11 if double else 1e-5
     for order, (g, w) in enumerate(zip(got, want)):
         assert np.all(np.isfinite(w)), "test positions must be inside the image"
