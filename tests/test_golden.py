@@ -89,3 +89,14 @@ def test_state_nothing_reads_gets_no_storage():
     low = compile_program(Options(source=str(GOLDEN.parent.parent / "programs/paper/fig2.diderot"),
                                   print_ir="text", ir_stage="low"))["low"]
     assert sorted(st.slot.name for st in low.state) == ["gray", "rayN", "rayVec", "rgba", "tt"]
+
+
+def test_guarded_probe_uses_short_vectors():
+    """Under inside(): 6x6 x-rows of 6 voxels loaded once each as vectors, each dotted
+    with the three x-weight vectors (orders 0, 1, 2); no scalar voxel loads remain."""
+    low = compile_program(Options(source=str(GOLDEN / "hessian_guarded.diderot"), print_ir="text",
+                                  ir_stage="low"))["ir_text"]
+    update = low[low.index("update()"):]
+    assert update.count("= vload_row(") == 36
+    assert update.count("= vdot(") == 36 * 3
+    assert "= img_load(" not in update
