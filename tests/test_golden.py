@@ -91,12 +91,16 @@ def test_state_nothing_reads_gets_no_storage():
     assert sorted(st.slot.name for st in low.state) == ["gray", "rayN", "rayVec", "rgba", "tt"]
 
 
-def test_guarded_probe_uses_short_vectors():
-    """Under inside(): 6x6 x-rows of 6 voxels loaded once each as vectors, each dotted
-    with the three x-weight vectors (orders 0, 1, 2); no scalar voxel loads remain."""
-    low = compile_program(Options(source=str(GOLDEN / "hessian_guarded.diderot"), print_ir="text",
-                                  ir_stage="low"))["ir_text"]
-    update = low[low.index("update()"):]
-    assert update.count("= vload_row(") == 36
-    assert update.count("= vdot(") == 36 * 3
-    assert "= img_load(" not in update
+def test_guarded_probe_uses_short_vectors(tmp_path):
+    """Under inside(), a bspln3 Hessian probe loads its 4x4 x-rows of 4 voxels once each as
+    vectors, each dotted with the three x-weight vectors (orders 0, 1, 2), and no scalar
+    voxel loads remain; 6-voxel rows (c4hexic) stay scalar: 216 loads."""
+    src = tmp_path / "b3.diderot"
+    src.write_text((GOLDEN / "hessian_guarded.diderot").read_text()
+                   .replace("field#4(3)[] F = c4hexic", "field#2(3)[] F = bspln3"))
+    for path, rows, dots, loads in ((src, 16, 48, 0), (GOLDEN / "hessian_guarded.diderot", 0, 0, 216)):
+        low = compile_program(Options(source=str(path), print_ir="text", ir_stage="low"))["ir_text"]
+        update = low[low.index("update()"):]
+        assert update.count("= vload_row(") == rows
+        assert update.count("= vdot(") == dots
+        assert update.count("= img_load(") == loads

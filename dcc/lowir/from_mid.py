@@ -365,7 +365,9 @@ class Lowerer:
                 coords = [idx[a][lanes[a]] for a in range(d)] + [zero] * (3 - d)
                 elems.append(lb.op(REAL, "img_load", (im, *coords), (("comp", c),)))
         lv = LV(shape + (2 * sup,) * d, tuple(elems))
-        if ctl == "none" and ncomp == 1:   # the x rows are contiguous in memory
+        if ctl == "none" and ncomp == 1 and sup <= 2:
+            # x rows are contiguous: 2- and 4-lane rows map onto SSE registers (6-lane rows
+            # of bspln5/c4hexic measured 3x slower as vectors, so they stay scalar)
             self.nbhd[lv] = (im, idx, sup, d)
         return lv
 
