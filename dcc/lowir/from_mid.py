@@ -367,7 +367,7 @@ class Lowerer:
         lv = LV(shape + (2 * sup,) * d, tuple(elems))
         if ctl == "none" and ncomp == 1 and sup <= 2:
             # x rows are contiguous: 2- and 4-lane rows map onto SSE registers (6-lane rows
-            # of bspln5/c4hexic measured 3x slower as vectors, so they stay scalar)
+            # of bspln5/c4hexic measured over 2x slower as vectors, so they stay scalar)
             self.nbhd[lv] = (im, idx, sup, d)
         return lv
 
