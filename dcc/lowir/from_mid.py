@@ -4,7 +4,8 @@ A MidIR value of shape σ becomes a `LV` (its shape and the row-major tuple of
 scalar LowIR temps).  EIN operators are unrolled over their output index
 space (sums fully unrolled, δ/ε as constants), the probe pieces of MidIR
 (w2i, floor, neighbourhood loads, kernel weights) become scalar loads and
-Horner polynomials, and tensor slots become one slot per component
+Horner polynomials (short vectors for the x rows of guarded probes with 2- or
+4-voxel supports), and tensor slots become one slot per component
 (`name#i`).  All pure operations go through the hash-consing LowBuilder, so
 shared subexpressions (the separable partial sums of F, ∇F and ∇⊗∇F at one
 position, repeated kernel weights) are computed once.
