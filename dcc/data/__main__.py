@@ -4,8 +4,13 @@
     sphere|torus -o f.nrrd [--size N] [--spacing H] [--oblique] [--raw]
     png in.nrrd out.png [--background R G B] [--alpha]
     camera                                           Fig. 2 inputs for mobius, as flags
+    seeds VOL.nrrd -n N -o ipos.nrrd [--seed S] [--margin M] [--double] [--raw]
+                                                     N random positions (sizes 3 N) in VOL
+    points POS.nrrd -o out.ply|out.png [--size W H] [--eye X Y Z] [--at X Y Z]
+           [--up X Y Z] [--fov DEG] [--radius R]     positions as a PLY cloud or a picture
 
-Bad arguments or unreadable files give one line on stderr and exit status 1.
+Bad arguments or unreadable files give one line on stderr and exit status 1;
+notes (e.g. an empty point list) go to stderr as "dcc.data: note: ..." with status 0.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from dataclasses import asdict
 
 import nrrd
 
-from . import png, synth
+from . import png, points, synth
 
 PROG = "dcc.data"
 
@@ -50,8 +55,31 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"need at least one point, got {text}")
+    return value
+
+
+def _margin(text: str) -> float:
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"margin must be >= 0, got {text}")
+    return value
+
+
+def _pixels(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"image size must be a positive integer, got {text}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=f"python -m {PROG}", description="synthetic volumes and PNG conversion for dcc")
+    parser = _Parser(
+        prog=f"python -m {PROG}", description="synthetic volumes, PNG conversion and particle positions for dcc"
+    )
     sub = parser.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     mob = sub.add_parser("mobius", help="Möbius strip with seven blobs (64x64x32)")
     mob.add_argument("-o", "--output", required=True)
@@ -69,6 +97,25 @@ def _parser() -> argparse.ArgumentParser:
     conv.add_argument("--background", type=float, nargs=3, metavar=("R", "G", "B"))
     conv.add_argument("--alpha", action="store_true", help="write RGBA instead of compositing")
     sub.add_parser("camera", help="print the Fig. 2 inputs that frame the Möbius volume")
+    seeds = sub.add_parser("seeds", help="uniform random positions inside a volume's domain")
+    seeds.add_argument("volume", help="3-D scalar or vector NRRD")
+    seeds.add_argument("-n", type=_count, required=True, help="number of positions")
+    seeds.add_argument("-o", "--output", required=True)
+    seeds.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    seeds.add_argument("--margin", type=_margin, default=points.DEFAULT_MARGIN,
+                       help="distance from the first/last sample, in index units (default 2)")
+    seeds.add_argument("--double", action="store_true", help="float64 instead of float32")
+    seeds.add_argument("--raw", action="store_true")
+    pic = sub.add_parser("points", help="position list (sizes 3 N) to a PLY point cloud or a PNG picture")
+    pic.add_argument("input")
+    pic.add_argument("-o", "--output", required=True, help="ending in .ply or .png")
+    pic.add_argument("--size", type=_pixels, nargs=2, default=(512, 512), metavar=("W", "H"))
+    pic.add_argument("--eye", type=float, nargs=3, metavar=("X", "Y", "Z"))
+    pic.add_argument("--at", type=float, nargs=3, metavar=("X", "Y", "Z"), help="default: the centroid")
+    pic.add_argument("--up", type=float, nargs=3, metavar=("X", "Y", "Z"), help="default: +z")
+    pic.add_argument("--fov", type=float, default=30.0, help="vertical field of view, degrees")
+    pic.add_argument("--radius", type=_positive_float, help="disc radius, world units "
+                     "(default: half the median nearest-neighbour distance)")
     return parser
 
 
@@ -98,6 +145,14 @@ def _run(args: argparse.Namespace) -> None:
         synth.write_nrrd(_analytic(args), args.output, encoding)
     elif args.cmd == "png":
         png.nrrd_to_png(args.input, args.output, args.background, args.alpha)
+    elif args.cmd == "seeds":
+        points.write_seeds(args.volume, args.output, args.n, args.margin, args.seed, args.double, encoding)
+    elif args.cmd == "points":
+        notes = points.export_points(
+            args.input, args.output, tuple(args.size), args.eye, args.at, args.up, args.fov, args.radius
+        )
+        for note in notes:
+            print(f"{PROG}: note: {note}", file=sys.stderr)
     else:
         print(_camera_flags())
 
