@@ -97,6 +97,38 @@ class Loop:
 
 
 @dataclass(frozen=True, slots=True)
+class StrandLoop:
+    """for each strand `var` of a set, run body.
+
+    source 'sphere': the caller's neighbours, args (centre, radius): every other
+    alive strand whose `pos` (as of the previous superstep) is at squared
+    distance strictly below radius², in ascending strand order.  Sources
+    'all', 'active', 'stable' (global update block): the strands of that set,
+    in strand order; args ().  `var` has the strand type; `strand_field`
+    reads its state."""
+
+    var: Temp
+    source: str
+    args: tuple[Temp, ...]
+    body: tuple[Stmt, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class New:
+    """new S(args): a strand that joins the set after this superstep."""
+
+    args: tuple[Temp, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Action:
+    """'stabilize_all' / 'die_all': `stabilize;` / `die;` in the global update block
+    applied at once to every active strand."""
+
+    kind: str
+
+
+@dataclass(frozen=True, slots=True)
 class Exit:
     """'stabilize', 'die' or 'continue' — leaves the current method."""
 
@@ -115,7 +147,7 @@ class Print:
     args: tuple[Temp, ...]
 
 
-Stmt = Let | GetSlot | SetSlot | If | Loop | Exit | Return | Print
+Stmt = Let | GetSlot | SetSlot | If | Loop | StrandLoop | Exit | Return | Print | New | Action
 Body = tuple[Stmt, ...]
 
 
@@ -179,7 +211,7 @@ def walk(body: Body) -> Iterator[Stmt]:
             case If(then=t, other=o):
                 yield from walk(t)
                 yield from walk(o)
-            case Loop(body=b):
+            case Loop(body=b) | StrandLoop(body=b):
                 yield from walk(b)
 
 
@@ -194,6 +226,8 @@ def uses(s: Stmt) -> tuple[Temp, ...]:
             return (c,) + tuple(t for p in ps for t in (p.then, p.other))
         case Loop(lo=lo, hi=hi):
             return (lo, hi)
+        case StrandLoop(args=a) | New(args=a):
+            return a
         case Return(values=v) | Print(args=v):
             return v
         case _:
@@ -218,7 +252,7 @@ def map_bodies(body: Body, fn: Callable[[Body], Body]) -> Body:
         match s:
             case If():
                 s = replace(s, then=map_bodies(s.then, fn), other=map_bodies(s.other, fn))
-            case Loop():
+            case Loop() | StrandLoop():
                 s = replace(s, body=map_bodies(s.body, fn))
         out.append(s)
     return fn(tuple(out))
@@ -280,7 +314,7 @@ def _dce(body: Body, live: set[Temp], pure: Callable[[Let], bool]) -> tuple[Body
                 exports = tuple(t for t in s.exports if t in live)
                 s = replace(s, then=then, other=other, phis=phis, exports=exports)
                 live |= lt | lo
-            case Loop():
+            case Loop() | StrandLoop():
                 # loop bodies may read values defined by later iterations' slots only,
                 # so a fixpoint over temps is not needed: temps are block-local.
                 b, lb = _dce(s.body, set(live), pure)

@@ -27,8 +27,10 @@ LOW_OPS = {
     "igt", "ige", "ieq", "ine", "beq", "bne", "and", "or", "not", "seq_str", "sne_str", "img_M",
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
     "vconst", "vsplat", "vmul", "vadd", "vdot", "vload_row",
+    "strand_get", "dseq_len", "dseq_get", "aget_dyn", "num_active", "num_stable", "num_strands",
+    "int_extreme",
 }
-METHODS = {"update", "stabilize"}
+METHODS = {"update", "stabilize", "global_update"}
 
 
 def check_module(mod: ir.Module, phase: str) -> None:
@@ -76,6 +78,11 @@ def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool, seen: set
             case ir.Loop(var=v, lo=lo, hi=hi, body=b):
                 use(lo, "loop")
                 use(hi, "loop")
+                seen.add(v)
+                _check_body(b, defined | {v}, in_method, seen)
+            case ir.StrandLoop(var=v, args=a, body=b):
+                for t in a:
+                    use(t, "strand loop")
                 seen.add(v)
                 _check_body(b, defined | {v}, in_method, seen)
             case ir.Exit(kind=k):

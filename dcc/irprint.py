@@ -65,6 +65,16 @@ def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str]) -> None:
             for x in b:
                 _stmt(x, style, pad + "  ", out)
             out.append(f"{pad}}}")
+        case ir.StrandLoop(var=v, source=src, args=a, body=b):
+            dom = f"sphere({', '.join(map(str, a))})" if src == "sphere" else src
+            out.append(f"{pad}for {v} in {dom} {{")
+            for x in b:
+                _stmt(x, style, pad + "  ", out)
+            out.append(f"{pad}}}")
+        case ir.New(args=a):
+            out.append(f"{pad}new({', '.join(map(str, a))})")
+        case ir.Action(kind=k):
+            out.append(f"{pad}{k}")
         case ir.Exit(kind=k):
             out.append(f"{pad}{k}")
         case ir.Return(values=v):

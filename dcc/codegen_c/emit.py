@@ -30,6 +30,7 @@ from dcc.types import (
     ImageTy,
     IntTy,
     SeqTy,
+    StrandTy,
     StringTy,
     TensorTy,
 )
@@ -48,8 +49,14 @@ MATH1 = {"rsqrt": "sqrt", "rabs": "fabs"}
 
 def ctype(ty: object) -> str:
     match ty:
+        case SeqTy(n=None):
+            return "const dcc_seq *"
         case TensorTy() | SeqTy():
             return "dcc_real"
+        case StrandTy():
+            return "uint32_t"
+        case ("iarray", _):
+            return "dcc_int"
         case IntTy():
             return "dcc_int"
         case BoolTy():
@@ -125,9 +132,17 @@ def slot_lvalue(s: ir.Slot) -> str:
     return f"{prefix}{base}" + (f"[{comp}]" if comp else "")
 
 
+def is_dynseq(ty: object) -> bool:
+    return isinstance(ty, SeqTy) and ty.n is None
+
+
+SETS = {"all": "DCC_SET_ALL", "active": "DCC_SET_ACTIVE", "stable": "DCC_SET_STABLE"}
+
+
 @dataclass
 class FuncEmitter:
-    kind: str                      # 'update', 'stabilize', 'init', 'plain', 'grid'
+    kind: str                      # 'update', 'global', 'plain', 'grid'
+    depth: int = 0                 # nesting depth of sphere() loops
     consts: dict[ir.Temp, object] = field(default_factory=dict)
     locals: dict[str, object] = field(default_factory=dict)
     # every temp is declared at the top of its function: values computed in a
@@ -163,7 +178,7 @@ class FuncEmitter:
         match s:
             case ir.Let(dst=d, op=op):
                 if op == "pack":
-                    t = self.declare(d, "dcc_real", len(s.args))
+                    t = self.declare(d, ctype(d.ty), len(s.args))
                     return [C.Line(f"{t}[{i}] = {self.name(a)};") for i, a in enumerate(s.args)]
                 if op in ("eigen2", "eigen3"):
                     n = 2 if op == "eigen2" else 3
@@ -175,7 +190,8 @@ class FuncEmitter:
             case ir.GetSlot(dst=d, slot=slot):
                 self.note_local(slot)
                 ty = "const dcc_image *" if isinstance(slot.ty, ImageTy) else ctype(d.ty)
-                ref = "&" if isinstance(slot.ty, ImageTy) else ""
+                # images and sequence inputs are stored in G; sequence values are pointers to them
+                ref = "&" if isinstance(slot.ty, ImageTy) or (is_dynseq(slot.ty) and slot.kind == "input") else ""
                 return [C.Line(f"{self.declare(d, ty)} = {ref}{slot_lvalue(slot)};")]
             case ir.SetSlot(slot=slot, value=v):
                 self.note_local(slot)
@@ -190,17 +206,47 @@ class FuncEmitter:
                 self.declare(v, "dcc_int")
                 head = f"{self.name(v)} = {self.name(lo)}; {self.name(v)} <= {self.name(hi)}; {self.name(v)}++"
                 return [C.ForStmt(head, C.Block(tuple(self.body(b))))]
+            case ir.StrandLoop():
+                return self.strand_loop(s)
+            case ir.New(args=args):
+                call = ", ".join(["G", "nb", "X"] + [self.name(a) for a in args])
+                return [C.Block((C.Line("dcc_strand_t *nb = dcc_spawn(X);"),
+                                 C.IfStmt("nb", C.Block((C.Line(f"dcc_strand_new({call});"),)), None)))]
+            case ir.Action(kind=k):
+                return [C.Line(f"dcc_{k}(X);")]
             case ir.Exit(kind=k):
+                if self.kind == "global" and k == "continue":
+                    return [C.Line("return;")]
                 if self.kind != "update":
                     raise InternalError(f"c: '{k}' outside a strand update")
                 if k == "stabilize":
-                    return [C.Line("dcc_strand_stabilize(G, self);"), C.Line("return DCC_STABILIZE;")]
+                    return [C.Line("dcc_strand_stabilize(G, self, X);"), C.Line("return DCC_STABILIZE;")]
                 return [C.Line("return DCC_DIE;" if k == "die" else "return DCC_ACTIVE;")]
             case ir.Return(values=vs):
                 return [C.Line(f"out[{i}] = {self.name(v)};") for i, v in enumerate(vs)] + [C.Line("return;")]
             case ir.Print(args=args):
-                return [C.Line(self.print_call(a)) for a in args] + [C.Line("fflush(dcc_out);")]
+                return [C.Line(self.print_call(a)) for a in args] + [C.Line("dcc_print_end(X);")]
         raise InternalError(f"c: unexpected statement {s}")
+
+    def strand_loop(self, s: ir.StrandLoop) -> list[C.CStmt]:
+        """sphere(): the ids the runtime found, ascending; a strand set: the array in
+        order, filtered by status.  The loop variable is the strand's index."""
+        v = self.declare(s.var, "uint32_t")
+        if s.source != "sphere":
+            body = C.IfStmt(f"dcc_in_set(X->status[{v}], {SETS[s.source]})",
+                            C.Block((C.Line(f"(void){v};"), *self.body(s.body))), None)
+            return [C.ForStmt(f"{v} = 0; {v} < X->n; {v}++", C.Block((body,)))]
+        *centre, r = (self.name(a) for a in s.args)
+        d = self.depth
+        if d >= 8:
+            raise InternalError("c: sphere() loops nested more than 8 deep")
+        self.depth += 1
+        body = self.body(s.body)
+        self.depth -= 1
+        k = f"qk{d}"
+        return [C.Line(f"dcc_sphere(X, (const dcc_real[]){{{', '.join(centre)}}}, {r}, {d});"),
+                C.ForStmt(f"uint32_t {k} = 0; {k} < X->nbr[{d}].len; {k}++",
+                          C.Block((C.Line(f"{v} = X->nbr[{d}].ids[{k}];"), C.Line(f"(void){v};"), *body)))]
 
     def note_local(self, slot: ir.Slot) -> None:
         if slot.kind == "local":
@@ -222,13 +268,13 @@ class FuncEmitter:
         n = self.name(a)
         match a.ty:
             case StringTy():
-                return f"fputs({n}, dcc_out);"
+                return f"dcc_sb_puts(X->pr, {n});"
             case IntTy():
-                return f"dcc_print_int(dcc_out, {n});"
+                return f"dcc_sb_int(X->pr, {n});"
             case BoolTy():
-                return f"dcc_print_bool(dcc_out, {n});"
+                return f"dcc_sb_bool(X->pr, {n});"
             case _:
-                return f"dcc_print_real(dcc_out, {n});"
+                return f"dcc_sb_real(X->pr, {n});"
 
     def expr(self, s: ir.Let) -> str:
         a = [self.name(x) for x in s.args]
@@ -295,6 +341,24 @@ class FuncEmitter:
                 return f"{img}->data[{addr}]"
             case "aget":
                 return f"{a[0]}[{int(s.attr('i'))}]"
+            case "aget_dyn":
+                n, m, c = int(s.attr("n")), int(s.attr("ncomp")), int(s.attr("comp"))
+                site = c_string(str(s.attr("site")))
+                return (f"dcc_index_ok(X, {site}, (int64_t){a[1]}, {n}) ? "
+                        f"{a[0]}[(size_t){a[1]} * {m} + {c}] : 0")
+            case "strand_get":
+                return f"((const dcc_strand_t *)X->in)[{a[0]}].{slot_lvalue(ir.Slot('state', str(s.attr('name')), s.dst.ty)).removeprefix('self->')}"
+            case "dseq_len":
+                return f"(dcc_int){a[0]}->n"
+            case "dseq_get":
+                site = c_string(str(s.attr("site")))
+                fn = "dcc_seq_real" if s.dst.ty not in (INT, BOOL) else "dcc_seq_int"
+                call = f"{fn}({a[0]}, {a[1]}, {int(s.attr('comp'))}, X, {site})"
+                return f"({call} != 0)" if s.dst.ty == BOOL else call
+            case "num_active" | "num_stable" | "num_strands":
+                return f"(dcc_int)dcc_{op}(X)"
+            case "int_extreme":
+                return "DCC_INT_MIN" if s.attr("which") == "min" else "DCC_INT_MAX"
             case "vconst":
                 vals = ", ".join(real_lit(v) for v in s.attr("values"))
                 return f"(dcc_vec{vec_width(s.dst.ty[1])}){{{vals}}}"
@@ -324,24 +388,53 @@ def _decl(ty: object, name: str) -> str:
     n = math.prod(shape) if shape else 0
     if isinstance(ty, ImageTy):
         return f"dcc_image {name};\n    const char *{name}_path;"
+    if is_dynseq(ty):
+        if name.startswith("in_"):
+            return f"dcc_seq {name};\n    const char *{name}_path;"
+        return f"const dcc_seq *{name};"
     return f"{ctype(scalar_of(ty))} {name}{f'[{n}]' if n else ''};"
+
+
+def _params(f: ir.Func) -> str:
+    return "".join(f", {ctype(p.ty)} t{p.id}" for p in f.params)
+
+
+def _signatures(mod: ir.Module) -> dict[str, tuple[str, str]]:
+    """name -> (emitter kind, C signature) of each generated function."""
+    sigs = {
+        "input_defaults": ("plain", "static void dcc_input_defaults(dcc_globals_t *G, dcc_ctx *X)"),
+        "global_init": ("plain", "static void dcc_global_init(dcc_globals_t *G, dcc_ctx *X)"),
+        "grid": ("grid", "static void dcc_grid(const dcc_globals_t *G, dcc_ctx *X, dcc_int *out)"),
+        "update": ("update", "static int dcc_strand_update(const dcc_globals_t *restrict G, "
+                             "dcc_strand_t *restrict self, dcc_ctx *X)"),
+        "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *restrict G, "
+                               "dcc_strand_t *restrict self, dcc_ctx *X)"),
+        "global_update": ("global", "static void dcc_global_update(dcc_globals_t *G, dcc_ctx *X)"),
+    }
+    for f in mod.funcs:
+        if f.name in ("strand_init", "strand_new"):
+            sigs[f.name] = ("plain", f"static void dcc_{f.name}(const dcc_globals_t *G, dcc_strand_t *self, "
+                                     f"dcc_ctx *X{_params(f)})")
+    return sigs
+
+
+PRELUDE = [
+    '#include "dcc/runtime.h"', "#include <math.h>", "#include <stdbool.h>",
+    "#include <stddef.h>", "#include <stdlib.h>", "#include <string.h>", "",
+    "#ifdef DCC_DOUBLE", "#define DCC_MATH(fn) fn", "#else", "#define DCC_MATH(fn) fn##f", "#endif",
+    *VECTOR_PRELUDE,
+    "/* floor to int; NaN and far-out positions map to an index no probe accepts */",
+    "static inline dcc_int dcc_ifloor(dcc_real x)",
+    "{",
+    "    dcc_real f = DCC_MATH(floor)(x);",
+    "    return (f >= (dcc_real)-1e8 && f <= (dcc_real)1e8) ? (dcc_int)f : (dcc_int)-100000000;",
+    "}", "",
+]
 
 
 def emit_module(mod: ir.Module, source_name: str) -> str:
     """The whole C translation unit for an executable."""
-    parts = [f"/* Generated by dcc from {source_name}. Do not edit. */",
-             '#include "dcc/runtime.h"', "#include <math.h>", "#include <stdbool.h>",
-             "#include <stdlib.h>", "#include <string.h>", "",
-             "#ifdef DCC_DOUBLE", "#define DCC_MATH(fn) fn", "#else", "#define DCC_MATH(fn) fn##f", "#endif",
-             "enum { DCC_ACTIVE = 0, DCC_STABILIZE = 1, DCC_DIE = 2 };",
-             *VECTOR_PRELUDE,
-             "static FILE *dcc_out;",
-             "/* floor to int; NaN and far-out positions map to an index no probe accepts */",
-             "static inline dcc_int dcc_ifloor(dcc_real x)",
-             "{",
-             "    dcc_real f = DCC_MATH(floor)(x);",
-             "    return (f >= (dcc_real)-1e8 && f <= (dcc_real)1e8) ? (dcc_int)f : (dcc_int)-100000000;",
-             "}", ""]
+    parts = [f"/* Generated by dcc from {source_name}. Do not edit. */", *PRELUDE]
     parts.append("typedef struct {")
     for inp in mod.inputs:
         parts.append("    " + _decl(inp.slot.ty, "in_" + _cname(inp.slot.name)))
@@ -357,26 +450,19 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
         parts.append("    " + _decl(st.slot.ty, "sv_" + _cname(st.slot.name)))
     parts.append("} dcc_strand_t;")
     parts.append("")
-    parts.append("static void dcc_strand_stabilize(const dcc_globals_t *restrict G, dcc_strand_t *restrict self);")
-    sigs = {
-        "input_defaults": ("plain", "static void dcc_input_defaults(dcc_globals_t *G)"),
-        "global_init": ("plain", "static void dcc_global_init(dcc_globals_t *G)"),
-        "grid": ("grid", "static void dcc_grid(const dcc_globals_t *G, dcc_int *out)"),
-        "update": ("update", "static int dcc_strand_update(const dcc_globals_t *restrict G, dcc_strand_t *restrict self)"),
-        "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *restrict G, dcc_strand_t *restrict self)"),
-    }
-    for f in mod.funcs:
-        if f.name == "strand_init":
-            params = ", ".join(f"dcc_int t{p.id}" for p in f.params)
-            kind, sig = "plain", f"static void dcc_strand_init(const dcc_globals_t *G, dcc_strand_t *self{', ' if params else ''}{params})"
-        else:
-            kind, sig = sigs[f.name]
+    sigs = _signatures(mod)
+    defined = [f for f in mod.funcs if f.name in sigs]
+    parts += [sigs[f.name][1] + ";" for f in defined]
+    parts.append("")
+    for f in defined:
+        kind, sig = sigs[f.name]
         fe = FuncEmitter(kind)
         stmts = fe.body(f.body)
         if kind == "update":
             stmts.append(C.Line("return DCC_ACTIVE;"))
         body = fe.local_decls() + fe.temp_decls() + stmts
-        unused = ["(void)G;"] + (["(void)self;"] if "self" in sig else []) + (["(void)out;"] if "out" in sig else [])
+        unused = ["(void)G;", "(void)X;"] + (["(void)self;"] if "self" in sig else []) \
+            + (["(void)out;"] if "out" in sig else [])
         unused += [f"(void)t{p.id};" for p in f.params]
         parts.append(C.print_func(C.Func(sig, C.Block(tuple(C.Line(u) for u in unused) + tuple(body)))))
         parts.append("")
@@ -394,11 +480,11 @@ ARG_KIND = {BoolTy: "DCC_ARG_BOOL", IntTy: "DCC_ARG_INT", StringTy: "DCC_ARG_STR
 def _main(mod: ir.Module, source_name: str) -> str:
     img_defaults: dict[str, str] = mod.info.get("image_defaults", {})
     loads = [(_cname(i.slot.name), i.slot.ty, i.slot.name in img_defaults, i)
-             for i in mod.inputs if isinstance(i.slot.ty, ImageTy)]
+             for i in mod.inputs if isinstance(i.slot.ty, ImageTy) or is_dynseq(i.slot.ty)]
     table = []
     for inp in mod.inputs:
         n, ty = _cname(inp.slot.name), inp.slot.ty
-        if isinstance(ty, ImageTy):
+        if isinstance(ty, ImageTy) or is_dynseq(ty):
             has = 1 if inp.slot.name in img_defaults else 0
             table.append(f'        {{"{inp.slot.name}", {c_string(inp.desc)}, {c_string(inp.type_text)}, '
                          f"DCC_ARG_FILE, 1, {has}, &G->in_{n}_path, 0}},")
@@ -413,6 +499,9 @@ def _main(mod: ir.Module, source_name: str) -> str:
                      f"{kind}, {count}, {int(inp.has_default)}, {dest}, 0}},")
     bool_inputs = [inp for inp in mod.inputs if isinstance(inp.slot.ty, BoolTy)]
     outputs = [st for st in mod.state if st.output]
+    collection = mod.kind == "collection"
+    pos_dim = int(mod.info.get("pos_dim", 0))
+    has_global = mod.func("global_update") is not None
     tpl = (TEMPLATES / "main.c").read_text()
     repl = {
         "SOURCE": c_string(source_name),
@@ -423,14 +512,24 @@ def _main(mod: ir.Module, source_name: str) -> str:
         "BOOL_POST": "\n".join(f"    G->in_{_cname(i.slot.name)} = G->in_{_cname(i.slot.name)}_b != 0;" for i in bool_inputs),
         "IMAGE_DEFAULTS": "\n".join(f"    G->in_{n}_path = {c_string(img_defaults[inp.slot.name])};"
                                     for n, _, has, inp in loads if has),
-        "IMAGE_LOADS": "\n".join(_image_load(n, ty) for n, ty, _, _ in loads),
-        "IMAGE_FREES": "\n".join(f"    dcc_image_free(&G->in_{n});" for n, _, _, _ in loads),
+        "IMAGE_LOADS": "\n".join(_image_load(n, ty) for n, ty, _, _ in loads if isinstance(ty, ImageTy)),
+        "SEQ_LOADS": "\n".join(_seq_load(n, ty) for n, ty, _, _ in loads if is_dynseq(ty)),
+        "IMAGE_FREES": "\n".join(f"    dcc_{'image' if isinstance(ty, ImageTy) else 'seq'}_free(&G->in_{n});"
+                                 for n, ty, _, _ in loads),
         "NOUTPUTS": str(len(outputs)),
         "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}.nrrd"}},' for st in outputs),
         "NITERS": str(len(mod.iter_names)),
+        "BSP": "1" if mod.info.get("bsp") else "0",
+        "COLLECTION": "1" if collection else "0",
+        "POS_DIM": str(pos_dim),
+        "POS_OFFSET": "offsetof(dcc_strand_t, sv_pos)" if pos_dim else "0",
+        "GLOBAL_CB": ("static void dcc_global_cb(dcc_ctx *X)\n{\n    dcc_global_update(X->G, X);\n}"
+                      if has_global else ""),
+        "GLOBAL_UPDATE": "dcc_global_cb" if has_global else "NULL",
         "PRINTS": "1" if _strands_print(mod) else "0",
         "INIT_CALL": _init_call(len(mod.iter_names)),
-        "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names)) for i, st in enumerate(outputs)),
+        "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)
+                                   for i, st in enumerate(outputs)),
     }
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)
@@ -438,24 +537,32 @@ def _main(mod: ir.Module, source_name: str) -> str:
 
 
 def _strands_print(mod: ir.Module) -> bool:
-    return any(isinstance(s, ir.Print) for f in mod.funcs if f.name in ("strand_init", "update", "stabilize")
-               for s in ir.walk(f.body))
+    return any(isinstance(s, ir.Print) for f in mod.funcs
+               if f.name in ("strand_init", "strand_new", "update", "stabilize") for s in ir.walk(f.body))
 
 
 def _image_load(n: str, ty: ImageTy) -> str:
     ncomp = math.prod(ty.shape) if ty.shape else 1
     return (f"    if (dcc_image_load(&G->in_{n}, \"{n}\", G->in_{n}_path, {ty.dim}, {ncomp}, err, sizeof err) != 0) {{\n"
-            f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        return 1;\n    }}")
+            f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        rc = 1;\n        goto done;\n    }}")
+
+
+def _seq_load(n: str, ty: SeqTy) -> str:
+    shape = shape_of(ty.elem)
+    ncomp = math.prod(shape) if shape else 1
+    kind = "DCC_SEQ_REAL" if isinstance(ty.elem, TensorTy) else "DCC_SEQ_INT"
+    return (f"    if (dcc_seq_load(&G->in_{n}, \"{n}\", G->in_{n}_path, {ncomp}, {kind}, err, sizeof err) != 0) {{\n"
+            f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        rc = 1;\n        goto done;\n    }}")
 
 
 def _init_call(niters: int) -> str:
-    if niters == 0:
-        return "dcc_strand_init(G, s);"
-    args = ", ".join(f"(dcc_int)(idx[{k}])" for k in range(niters))
-    return f"dcc_strand_init(G, s, {args});"
+    args = "".join(f", (dcc_int)(idx[{k}])" for k in range(niters))
+    return f"dcc_strand_init(G, s, X{args});"
 
 
-def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
+def _write_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> str:
+    """One output NRRD: components first, then the grid axes (last iterator fastest)
+    or, for a collection, one list axis of the stable strands."""
     ty = st.slot.ty
     shape = shape_of(ty)
     ncomp = math.prod(shape) if shape else 1
@@ -468,17 +575,21 @@ def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
         ctype_, nt = "dcc_real", "DCC_NRRD_REAL"
     kind = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix",
             (3, 3): "3D-matrix"}.get(shape, "list" if shape else None)
-    src = f"S[k].{name}[c]" if shape else f"S[k].{name}"
+    src = f"S[sel[k]].{name}[c]" if shape else f"S[sel[k]].{name}"
     comp_axes = f"sizes[na] = {ncomp}; kinds[na] = {c_string(kind)}; na++;" if shape else ""
+    if collection:
+        axes = 'sizes[na] = (int)nout; kinds[na] = "list"; na++;'
+    else:
+        axes = (f'for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)dcc_extent[a]; '
+                f'kinds[na] = "space"; na++; }}')
     return f"""    {{
         int sizes[8]; const char *kinds[8]; int na = 0;
         {comp_axes}
-        for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)extent[a]; kinds[na] = "space"; na++; }}
-        {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nstrands ? nstrands : 1));
+        {axes}
+        {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nout ? nout : 1));
         if (!buf) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto unwrite; }}
-        for (size_t k = 0; k < nstrands; k++)
+        for (size_t k = 0; k < nout; k++)
             for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
-        (void)0;
         if (dcc_nrrd_write(outputs[{i}].path, {nt}, na, sizes, kinds, buf, err, sizeof err) != 0) {{
             fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
         }}
@@ -486,5 +597,3 @@ def _write_output(i: int, st: ir.StateInfo, niters: int) -> str:
         if (rc) goto unwrite;
         nwritten++;
     }}"""
-
-

@@ -35,10 +35,13 @@ from dcc.types import (
     ImageTy,
     KernelTy,
     SeqTy,
+    StrandTy,
     Type,
 )
 
 Fact = tuple[int, str, int]  # (position temp id, image name, kernel support)
+# properties that need bulk-synchronous supersteps (reference-semantics §5.1)
+BSP_PROPS = frozenset({"NewStrands", "StrandCommunication", "GlobalUpdate", "GlobalReduce", "NeedsBSP"})
 
 
 def unsupported(span: Span, what: str) -> CompileError:
@@ -53,9 +56,10 @@ class Ctx:
     cache: dict[ir.Slot, ir.Temp]           # current value of slots in this body
     facts: frozenset[Fact] = frozenset()
     func_depth: int = 0
+    block: str = ""                         # 'global' in the global update block
 
     def child(self, facts: frozenset[Fact] = frozenset()) -> Ctx:
-        return Ctx(dict(self.env), dict(self.cache), self.facts | facts, self.func_depth)
+        return Ctx(dict(self.env), dict(self.cache), self.facts | facts, self.func_depth, self.block)
 
 
 @dataclass
@@ -154,6 +158,13 @@ class Translator:
                 return self.ein(b, "identity", [], {"dim": d}, e.ty, ctx, e.span)
             case A.Zeros():
                 return self.ein(b, "zeros", [], {}, e.ty, ctx, e.span)
+            case A.Select(arg=a, field=f):
+                return b.let(e.ty, "strand_field", (self.expr(a, b, ctx),), (("name", f),))
+            case A.Comprehension():
+                return self.reduction(e, b, ctx)
+            case A.StrandSet():
+                raise unsupported(e.span, "a strand set used other than as the domain of a reduction "
+                                          "or a 'foreach'")
             case A.LoadImage():
                 raise unsupported(e.span, "loading a file other than as an input's default")
             case _:
@@ -230,16 +241,19 @@ class Translator:
         if op in ("evals", "evecs"):
             return b.let(e.ty, op, tuple(args))
         if op == "seq_index":
-            if not isinstance(e.args[1], A.IntLit):
-                raise unsupported(e.span, "indexing a sequence with a run-time index")
-            return b.let(e.ty, "seq_index", tuple(args))
+            if isinstance(e.args[1], A.IntLit) and e.args[0].ty.n is not None:
+                return b.let(e.ty, "seq_index", tuple(args))
+            return b.let(e.ty, "seq_index", tuple(args), (("site", self.site(e.span)),))
         if op == "length":
             n = e.args[0].ty.n if isinstance(e.args[0].ty, SeqTy) else None
             if n is None:
-                raise unsupported(e.span, "the length of a dynamic sequence")
+                return b.let(INT, "length", tuple(args))
             return self.const(b, INT, n)
-        if op in ("num_active", "num_strands", "num_stable", "sphere"):
-            raise unsupported(e.span, f"'{op}'")
+        if op in ("num_active", "num_strands", "num_stable"):
+            return b.let(INT, op, ())
+        if op == "sphere":
+            raise unsupported(e.span, "a sphere() query other than as the domain of a 'foreach' or "
+                                      "a reduction")
         if op == "fn1":
             if isinstance(args[0].ty, FieldTy):
                 return self.ein(b, "fn1", args, attrs, e.ty, ctx, e.span)
@@ -311,6 +325,108 @@ class Translator:
                 self.forget_assigned(bt.body(), ctx)
                 return
 
+    # ------------------------------------------------------------ loops and reductions
+
+    def site(self, span: Span) -> str:
+        """Where a run-time check sits in the source, for its error message."""
+        return f"{Path(self.prog.path).name or 'program'}:{span.line}:{span.col}"
+
+    def for_each(self, var: str, dom: A.Expr, body_fn, assigned: set[str], b: ir.Builder, ctx: Ctx,
+                 drop: tuple[ir.Slot, ...] = ()) -> None:
+        """Run body_fn(builder, ctx) once per element of dom with `var` bound to it:
+        an int range, a sequence, a strand set (global block) or a sphere() query.
+        Slot values cached before the loop stay valid inside it unless the body
+        assigns them (`assigned` names, `drop` slots)."""
+        bb = b.nested()
+        cctx = ctx.child()
+        stale = set(drop) | {ctx.env[n] for n in assigned if isinstance(ctx.env.get(n), ir.Slot)}
+        stale |= {sl for n in assigned for sl in (self.state.get(n), self.globals.get(n),
+                                                   self.inputs.get(n)) if sl is not None}
+        cctx.cache = {k: t for k, t in ctx.cache.items() if k not in stale}
+        match dom:
+            case A.Range(lo=lo, hi=hi):
+                lo_t, hi_t = self.expr(lo, b, ctx), self.expr(hi, b, ctx)
+                it = bb.temp(INT)
+                cctx.env[var] = it
+                body_fn(bb, cctx)
+                loop: ir.Stmt = ir.Loop(it, lo_t, hi_t, bb.body())
+            case A.StrandSet(strand=st, which=which):
+                it = bb.temp(StrandTy(st))
+                cctx.env[var] = it
+                body_fn(bb, cctx)
+                loop = ir.StrandLoop(it, which, (), bb.body())
+            case A.Prim(op="sphere", args=args):
+                targs = [self.expr(a, b, ctx) for a in args]
+                if len(targs) == 1:
+                    targs.insert(0, self.read_slot(self.state["pos"], b, ctx))
+                it = bb.temp(dom.ty.elem)
+                cctx.env[var] = it
+                body_fn(bb, cctx)
+                loop = ir.StrandLoop(it, "sphere", tuple(targs), bb.body())
+            case _:
+                seq = self.expr(dom, b, ctx)
+                n = dom.ty.n
+                count = self.const(b, INT, n) if n is not None else b.let(INT, "length", (seq,))
+                lo_t = self.const(b, INT, 0)
+                hi_t = b.let(INT, "isub", (count, self.const(b, INT, 1)))
+                it = bb.temp(INT)
+                cctx.env[var] = bb.let(dom.ty.elem, "seq_index", (seq, it), (("site", self.site(dom.span)),))
+                body_fn(bb, cctx)
+                loop = ir.Loop(it, lo_t, hi_t, bb.body())
+        b.emit(loop)
+        self.forget_assigned(bb.body(), ctx)
+
+    REDUCTION_IDENTITY = {"sum": 0, "product": 1, "all": True, "exists": False}
+
+    def reduction(self, e: A.Comprehension, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        """red { body | var in domain } as a loop over the domain with an accumulator.
+        Over an empty domain: sum 0, product 1, all true, exists false, max -∞
+        (the least int for ints), min +∞ (the greatest int), mean NaN (0/0)."""
+        if not e.red:
+            raise unsupported(e.span, "a sequence comprehension (a dynamic sequence value)")
+        ty = e.ty
+        acc = self.local_slot(f"${e.red}", ty)
+        if e.red in ("max", "min"):
+            if ty == INT:
+                init = b.let(INT, "int_extreme", (), (("which", "min" if e.red == "max" else "max"),))
+            else:
+                init = self.const(b, REAL, float("-inf") if e.red == "max" else float("inf"))
+        elif e.red == "mean":
+            init = self.const(b, REAL, 0.0)
+        else:
+            v0 = self.REDUCTION_IDENTITY[e.red]
+            init = self.const(b, ty, float(v0) if ty == REAL else v0)
+        self.write_slot(acc, init, b, ctx)
+        cnt = None
+        if e.red == "mean":
+            cnt = self.local_slot("$count", INT)
+            self.write_slot(cnt, self.const(b, INT, 0), b, ctx)
+
+        def body(bb: ir.Builder, cc: Ctx) -> None:
+            v = self.expr(e.body, bb, cc)
+            a = self.read_slot(acc, bb, cc)
+            self.write_slot(acc, self.combine(e.red, a, v, bb, cc, e.span), bb, cc)
+            if cnt is not None:
+                c = self.read_slot(cnt, bb, cc)
+                self.write_slot(cnt, bb.let(INT, "iadd", (c, self.const(bb, INT, 1))), bb, cc)
+
+        self.for_each(e.var, e.domain, body, set(), b, ctx, tuple(x for x in (acc, cnt) if x))
+        r = self.read_slot(acc, b, ctx)
+        if cnt is not None:
+            n = b.let(REAL, "int2real", (self.read_slot(cnt, b, ctx),))
+            r = self.ein(b, "div", [r, n], {}, REAL, ctx, e.span)
+        return r
+
+    def combine(self, red: str, a: ir.Temp, v: ir.Temp, b: ir.Builder, ctx: Ctx, span: Span) -> ir.Temp:
+        if red in ("all", "exists"):
+            return b.let(BOOL, "and" if red == "all" else "or", (a, v))
+        if a.ty == INT:
+            op = {"sum": "iadd", "product": "imul", "max": "imax", "min": "imin"}[red]
+            return b.let(INT, op, (a, v))
+        if red in ("max", "min"):
+            return b.let(REAL, "fn2", (a, v), (("fn", red),))
+        return self.ein(b, "mul" if red == "product" else "add", [a, v], {}, REAL, ctx, span)
+
     # ------------------------------------------------------------ statements
 
     def stmt(self, s: A.Stmt, b: ir.Builder, ctx: Ctx) -> None:
@@ -331,9 +447,11 @@ class Translator:
             case A.If(cond=c, then=t, other=o):
                 self.if_stmt(c, t, o, b, ctx)
             case A.Stabilize():
-                b.emit(ir.Exit("stabilize"))
+                b.emit(ir.Action("stabilize_all") if ctx.block == "global" else ir.Exit("stabilize"))
             case A.Die():
-                b.emit(ir.Exit("die"))
+                b.emit(ir.Action("die_all") if ctx.block == "global" else ir.Exit("die"))
+            case A.New(args=args):
+                b.emit(ir.New(tuple(self.expr(a, b, ctx) for a in args)))
             case A.Continue():
                 b.emit(ir.Exit("continue"))
             case A.Return(value=v):
@@ -343,16 +461,8 @@ class Translator:
                 self.write_slot(ctx.env["$done"], self.const(b, BOOL, True), b, ctx)
             case A.Print(args=args):
                 b.emit(ir.Print(tuple(self.expr(a, b, ctx) for a in args)))
-            case A.Foreach(var=v, domain=A.Range(lo=lo, hi=hi), body=body):
-                lo_t, hi_t = self.expr(lo, b, ctx), self.expr(hi, b, ctx)
-                bb = b.nested()
-                it = bb.temp(INT)
-                cctx = ctx.child()
-                cctx.cache = {k: t for k, t in ctx.cache.items() if k.kind in ("input",)}
-                cctx.env[v] = it
-                self.stmt(body, bb, cctx)
-                b.emit(ir.Loop(it, lo_t, hi_t, bb.body()))
-                self.forget_assigned(bb.body(), ctx)
+            case A.Foreach(var=v, domain=dom, body=body):
+                self.for_each(v, dom, lambda bb, cc: self.stmt(body, bb, cc), _assigned(body), b, ctx)
             case _:
                 raise unsupported(s.span, f"the statement '{type(s).__name__}'")
 
@@ -418,11 +528,14 @@ class Translator:
         funcs = [ir.Func("input_defaults", (), defaults.body()), ir.Func("global_init", (), ginit.body())]
         funcs.append(self.grid_func(init))
         funcs.append(self.strand_init(strand, init))
+        if "NewStrands" in p.props:
+            funcs.append(self.strand_new(strand))
         for m in ("update", "stabilize"):
             funcs.append(self.method(strand, m))
-        gu = next((d for d in p.decls if isinstance(d, A.GlobalBlock) and d.kind == "update"), None)
-        if gu is not None:
-            raise unsupported(gu.span, "a global update block")
+        for gb in (d for d in p.decls if isinstance(d, A.GlobalBlock)):
+            if gb.kind != "update":
+                raise unsupported(gb.span, f"a global {gb.kind} block")
+            funcs.append(self.global_block(gb))
         states = tuple(ir.StateInfo(self.state[sd.name], sd.output) for sd in strand.state)
         extra = tuple(ir.StateInfo(s, False) for n, s in self.state.items()
                       if n not in {sd.name for sd in strand.state})
@@ -430,6 +543,10 @@ class Translator:
                         tuple(self.globals.values()), states + extra, tuple(funcs),
                         init.kind, tuple(i.var for i in init.iters), self.counter[0])
         mod.info["image_defaults"] = image_defaults
+        mod.info["bsp"] = bool(p.props & BSP_PROPS)
+        pos = self.state.get("pos")
+        mod.info["pos_dim"] = (max(1, len(pos.ty.shape) and pos.ty.shape[0])
+                               if pos is not None and "StrandCommunication" in p.props else 0)
         return mod
 
     def grid_func(self, init: A.Initially) -> ir.Func:
@@ -442,28 +559,44 @@ class Translator:
         return ir.Func("grid", (), b.body())
 
     def strand_init(self, strand: A.StrandDecl, init: A.Initially) -> ir.Func:
-        if init.kind != "array":
-            raise unsupported(init.span, "a strand collection (initially { ... })")
+        """The initial strands: params are the iteration values (outermost first)."""
         b = ir.Builder(self.counter)
         ctx = Ctx(self.global_env(), {})
         params = tuple(b.temp(INT) for _ in init.iters)
         for it, t in zip(init.iters, params):
             ctx.env[it.var] = t
         args = [self.expr(a, b, ctx) for a in init.args]
+        self.init_state(strand, args, b, ctx)
+        return ir.Func("strand_init", params, b.body())
+
+    def strand_new(self, strand: A.StrandDecl) -> ir.Func:
+        """A strand made by `new S(args)`: params are the strand's parameters."""
+        b = ir.Builder(self.counter)
+        ctx = Ctx(self.global_env(), {})
+        params = tuple(b.temp(p.ty) for p in strand.params)
+        self.init_state(strand, list(params), b, ctx)
+        return ir.Func("strand_new", params, b.body())
+
+    def init_state(self, strand: A.StrandDecl, args: list[ir.Temp], b: ir.Builder, ctx: Ctx) -> None:
+        """Parameters read by methods become state; then the state initialisers, in order."""
         used_in_methods = _names_used(tuple(m.body for m in strand.methods))
         for p, a in zip(strand.params, args):
             if p.name in used_in_methods:
-                slot = ir.Slot("state", p.name, p.ty)
-                self.state[p.name] = slot
+                slot = self.state.setdefault(p.name, ir.Slot("state", p.name, p.ty))
                 self.write_slot(slot, a, b, ctx)
             ctx.env[p.name] = a
         for sd in strand.state:
-            slot = ir.Slot("state", sd.name, sd.ty)
-            self.state[sd.name] = slot
+            slot = self.state.setdefault(sd.name, ir.Slot("state", sd.name, sd.ty))
             ctx.env[sd.name] = slot
             if sd.init is not None:
                 self.write_slot(slot, self.expr(sd.init, b, ctx), b, ctx)
-        return ir.Func("strand_init", params, b.body())
+
+    def global_block(self, gb: A.GlobalBlock) -> ir.Func:
+        """The global update block: runs after every superstep; may assign globals
+        and inputs, reduce over strand sets, and stabilize or kill all active strands."""
+        b = ir.Builder(self.counter)
+        self.stmt(gb.body, b, Ctx(self.global_env(), {}, block="global"))
+        return ir.Func("global_update", (), b.body())
 
     def method(self, strand: A.StrandDecl, name: str) -> ir.Func:
         m = strand.method(name)
@@ -474,6 +607,21 @@ class Translator:
         env.update(self.state)
         self.stmt(m.body, b, Ctx(env, {}))
         return ir.Func(name, (), b.body())
+
+
+def _assigned(node: object) -> set[str]:
+    """Names assigned anywhere under an AST statement."""
+    out: set[str] = set()
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, A.Assign):
+            out.add(n.name)
+        if isinstance(n, tuple):
+            stack.extend(n)
+        elif hasattr(n, "__dataclass_fields__") and not isinstance(n, A.Expr.__args__):
+            stack.extend(getattr(n, f) for f in n.__dataclass_fields__ if f not in ("span", "ty"))
+    return out
 
 
 def _has_return(s: A.Stmt) -> bool:

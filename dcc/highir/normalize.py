@@ -49,7 +49,7 @@ class Fuser:
                     self.defs[s.dst] = (s, depth)
                 case ir.If():
                     s = replace(s, then=self.body(s.then, depth + 1), other=self.body(s.other, depth + 1))
-                case ir.Loop():
+                case ir.Loop() | ir.StrandLoop():
                     s = replace(s, body=self.body(s.body, depth + 1))
             out.append(s)
         return tuple(out)

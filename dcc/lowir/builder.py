@@ -22,6 +22,10 @@ COMMUTATIVE = {"radd", "rmul", "iadd", "imul", "and", "or", "req", "rne", "ieq",
 INT_FOLD = {
     "iadd": lambda a, b: a + b, "isub": lambda a, b: a - b, "imul": lambda a, b: a * b,
 }
+INT_COMPARE = {
+    "ilt": lambda a, b: a < b, "ile": lambda a, b: a <= b, "igt": lambda a, b: a > b,
+    "ige": lambda a, b: a >= b, "ieq": lambda a, b: a == b, "ine": lambda a, b: a != b,
+}
 
 
 class LowBuilder:
@@ -103,6 +107,13 @@ class LowBuilder:
                 return a
             case ("iadd" | "isub" | "imul"), (a, b) if a in c and b in c:
                 return self.int(INT_FOLD[op](c[a], c[b]))
+            case ("ilt" | "ile" | "igt" | "ige" | "ieq" | "ine"), (a, b) if (
+                    type(c.get(a)) is int and type(c.get(b)) is int):
+                return self.const(BOOL, INT_COMPARE[op](c[a], c[b]))
+            case ("ile" | "ige" | "ieq"), (a, b) if a == b and a.ty == INT:
+                return self.const(BOOL, True)
+            case ("ilt" | "igt" | "ine"), (a, b) if a == b and a.ty == INT:
+                return self.const(BOOL, False)
             case "int2real", (a,) if a in c:
                 return self.real(float(c[a]))
         return None

@@ -50,10 +50,11 @@ def shape_of(ty: object) -> tuple[int, ...]:
 
 
 def scalar_of(ty: object) -> object:
+    """The type of each component; a dynamic sequence stays one opaque value."""
     match ty:
         case TensorTy():
             return REAL
-        case SeqTy(elem=e):
+        case SeqTy(elem=e, n=n) if n is not None:
             return scalar_of(e)
         case _:
             return ty
@@ -112,7 +113,16 @@ class Lowerer:
                 e2[v] = LV((), (iv,))
                 self.body(b, e2, bb)
                 lb.emit(ir.Loop(iv, env[lo].elems[0], env[hi].elems[0], bb.body()))
-            case ir.Exit():
+            case ir.StrandLoop(var=v, source=src, args=a, body=b):
+                bb = lb.nested()
+                pv = bb.temp(v.ty)
+                e2 = dict(env)
+                e2[v] = LV((), (pv,))
+                self.body(b, e2, bb)
+                lb.emit(ir.StrandLoop(pv, src, tuple(t for x in a for t in env[x].elems), bb.body()))
+            case ir.New(args=a):
+                lb.emit(ir.New(tuple(t for x in a for t in env[x].elems)))
+            case ir.Exit() | ir.Action():
                 lb.emit(s)
             case ir.Return(values=vs):
                 lb.emit(ir.Return(tuple(t for v in vs for t in env[v].elems)))
@@ -196,12 +206,18 @@ class Lowerer:
                 shape = (len(args),) + args[0].shape
                 return LV(shape, tuple(t for a in args for t in a.elems))
             case "seq_index":
-                idx = lb.consts.get(sc[1])
-                if idx is None:
-                    raise InternalError("low: dynamic sequence index")
-                a = args[0]
-                step = len(a.elems) // a.shape[0]
-                return LV(a.shape[1:], a.elems[idx * step:(idx + 1) * step])
+                return self.seq_index(s, args[0], sc[1], lb)
+            case "length":
+                return LV((), (lb.op(INT, "dseq_len", (sc[0],)),))
+            case "strand_field":
+                name = str(s.attr("name"))
+                comps = component_slots(ir.Slot("state", name, ty))
+                return LV(shape_of(ty), tuple(lb.op(cs.ty, "strand_get", (sc[0],), (("name", cs.name),))
+                                              for cs in comps))
+            case "num_active" | "num_stable" | "num_strands":
+                t = lb.temp(INT)       # not hash-consed: the counts change in the global block
+                lb.emit(ir.Let(t, s.op, ()))
+                return LV((), (t,))
             case "evals" | "evecs":
                 return self.eigen(s.op, args[0], lb)
             case "fn1":
@@ -240,6 +256,25 @@ class Lowerer:
                 raise InternalError("low: image loading in strand code")
             case _:
                 return LV((), (lb.op(scalar_of(ty), s.op, tuple(sc), s.attrs),))
+
+    def seq_index(self, s: ir.Let, seq: LV, i: ir.Temp, lb: LowBuilder) -> LV:
+        """Element i of a sequence: a slice of a fixed sequence when i is a constant,
+        else a bounds-checked load (a run-time error names the source position)."""
+        ety = s.dst.ty
+        eshape = shape_of(ety)
+        m = math.prod(eshape) if eshape else 1
+        site = (("site", s.attr("site") or "?"),)
+        if isinstance(seq.elems[0].ty, SeqTy):       # dynamic: one opaque value
+            return LV(eshape, tuple(lb.op(scalar_of(ety), "dseq_get", (seq.elems[0], i),
+                                          (("comp", c),) + site) for c in range(m)))
+        idx = lb.consts.get(i)
+        n = seq.shape[0]
+        if idx is not None and type(idx) is int and 0 <= idx < n:
+            return LV(seq.shape[1:], seq.elems[idx * m:(idx + 1) * m])
+        kind = "rarray" if scalar_of(ety) == REAL else "iarray"
+        arr = lb.op((kind, n * m), "pack", seq.elems)
+        return LV(eshape, tuple(lb.op(scalar_of(ety), "aget_dyn", (arr, i), (("comp", c), ("n", n), ("ncomp", m))
+                                      + site) for c in range(m)))
 
     # ------------------------------------------------------------ EIN
 
@@ -510,9 +545,9 @@ def lower(mod: ir.Module) -> ir.Module:
         env: dict = {}
         params = []
         for p in f.params:
-            t = lb.temp(scalar_of(p.ty))
-            params.append(t)
-            env[p] = LV((), (t,))
+            ts = tuple(lb.temp(cs.ty) for cs in component_slots(ir.Slot("local", "p", p.ty)))
+            params.extend(ts)
+            env[p] = LV(shape_of(p.ty), ts)
         lw.body(f.body, env, lb)
         funcs.append(ir.Func(f.name, tuple(params), lb.body()))
     return mod.with_funcs(tuple(funcs), "low", counter[0])

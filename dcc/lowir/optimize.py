@@ -25,6 +25,11 @@ def drop_dead_state(mod: ir.Module) -> ir.Module:
     UVmax, rayU, rayV: used only to initialize rayVec) needs no storage."""
     read = {s.slot.name.partition("#")[0] for f in mod.funcs for s in ir.walk(f.body)
             if isinstance(s, ir.GetSlot) and s.slot.kind == "state"}
+    # other strands' reads (P.field) and the spatial queries' positions
+    read |= {str(s.attr("name")).partition("#")[0] for f in mod.funcs for s in ir.walk(f.body)
+             if isinstance(s, ir.Let) and s.op == "strand_get"}
+    if mod.info.get("pos_dim"):
+        read.add("pos")
     keep = {st.slot.name for st in mod.state if st.output or st.slot.name in read}
 
     def live(s: ir.Stmt) -> bool:

@@ -105,7 +105,7 @@ class Expander:
                 b.emit(s)
             case ir.If():
                 b.emit(replace(s, then=self.body(s.then, dict(memo)), other=self.body(s.other, dict(memo))))
-            case ir.Loop():
+            case ir.Loop() | ir.StrandLoop():
                 b.emit(replace(s, body=self.body(s.body, dict(memo))))
             case _:
                 b.emit(s)

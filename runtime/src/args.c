@@ -20,7 +20,7 @@
 #include <string.h>
 
 typedef enum { OPT_NONE, OPT_INPUT, OPT_OUTPUT, OPT_HELP, OPT_LIMIT, OPT_NWORKERS,
-               OPT_VERBOSE, OPT_TIMING, OPT_PRINT } opt_kind;
+               OPT_VERBOSE, OPT_TIMING, OPT_PRINT, OPT_MAXSTRANDS } opt_kind;
 
 /* Run options: short (single-dash) name, long name, value placeholder, help. */
 static const struct { opt_kind kind; const char *shrt, *lng, *meta, *help; } run_opts[] = {
@@ -29,6 +29,8 @@ static const struct { opt_kind kind; const char *shrt, *lng, *meta, *help; } run
   {OPT_VERBOSE, "v", "verbose", NULL, "print progress messages"},
   {OPT_TIMING, "t", "timing", NULL, "print the execution time as usr=<seconds>"},
   {OPT_PRINT, "print", "print", "FILE", "send print output to FILE instead of stdout"},
+  {OPT_MAXSTRANDS, "maxstrands", "maxstrands", "N",
+   "population cap: fail when 'new' would make more strands (0 = from the memory size)"},
   {OPT_HELP, "h", "help", NULL, "print this usage message and exit"},
 };
 #define NRUN ((int)(sizeof run_opts / sizeof run_opts[0]))
@@ -236,6 +238,10 @@ static int set_run_opt(const parser *P, int *i, opt_kind kind)
     if (parse_int(val, 0, UINT32_MAX, &v))
       return fail(P, "bad value '%s' for %s (expected a step count >= 0)", val, opt);
     P->opts->limit = (uint32_t)v;
+  } else if (kind == OPT_MAXSTRANDS) {
+    if (parse_int(val, 0, UINT32_MAX - 1, &v))
+      return fail(P, "bad value '%s' for %s (expected a strand count >= 0)", val, opt);
+    P->opts->max_strands = (uint64_t)v;
   } else if (kind == OPT_NWORKERS) {
     if (parse_int(val, 0, 1 << 20, &v))
       return fail(P, "bad value '%s' for %s (expected a worker count >= 0)", val, opt);
@@ -370,7 +376,7 @@ int dcc_parse_args(int argc, char **argv, const char *prog, const char *summary,
                    dcc_run_opts *opts)
 {
   parser P = {prog, inputs, ninputs, outputs, noutputs, opts, argc, argv};
-  *opts = (dcc_run_opts){0, 0, 0, 0, NULL};
+  *opts = (dcc_run_opts){0, 0, 0, 0, NULL, 0};
   for (int i = 0; i < ninputs; i++)
     inputs[i].is_set = 0;
   int help = 0;

@@ -1,4 +1,5 @@
-/* nrrd_data.c - read the samples a NRRD header describes, as dcc_real.
+/* nrrd_data.c - read the samples a NRRD header describes, as dcc_real (or,
+ * for nrrd_read_data_native, as the file's own sample type).
  *
  * Order of operations (as in teem): the data source is the rest of the
  * header file after the blank line, or the detached data file; "line skip"
@@ -14,6 +15,7 @@
 #include <errno.h>
 #include <sys/stat.h>
 #include <limits.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -42,6 +44,20 @@ static unsigned char *slurp(FILE *f, size_t *len)
   }
   *len = n;
   return buf;
+}
+
+int nrrd_read_stdin(const nrrd_ctx *c, unsigned char **bytes, size_t *len)
+{
+  unsigned char *buf = slurp(stdin, len);
+  if (!buf)
+    return nrrd_fail(c, "cannot read standard input: out of memory");
+  if (ferror(stdin)) {
+    int saved = errno;
+    free(buf);
+    return nrrd_fail(c, "cannot read standard input: %s", strerror(saved));
+  }
+  *bytes = buf;
+  return 0;
 }
 
 int nrrd_read_file(const nrrd_ctx *c, const char *path, int data, unsigned char **bytes, size_t *len)
@@ -104,6 +120,23 @@ static void decode_binary(const unsigned char *src, size_t count, nrrd_type type
   }
 }
 
+/* Native samples: the bytes of each sample in host order. */
+static void decode_native(const unsigned char *src, size_t count, size_t sz, int big, void *out)
+{
+  const uint16_t one = 1;
+  int host_big = *(const unsigned char *)&one == 0;
+  unsigned char *dst = out;
+  if (count == 0)
+    return;
+  if (sz == 1 || big == host_big) {
+    memcpy(dst, src, count * sz);
+    return;
+  }
+  for (size_t i = 0; i < count; i++)
+    for (size_t k = 0; k < sz; k++)
+      dst[i * sz + k] = src[i * sz + sz - 1 - k];
+}
+
 static int truncated(const nrrd_ctx *c, size_t expected, size_t got)
 {
   return nrrd_fail_file(c, "has truncated data: expected %zu values, got %zu", expected, got);
@@ -115,8 +148,19 @@ typedef struct {
   const nrrd_ctx *c;
   const nrrd_header *h;
   size_t count;
-  dcc_real *out;
+  void *out;   /* dcc_real[count], or with `native` count samples of the header's type */
+  int native;
 } decode_job;
+
+/* Decodes the job's samples from the binary bytes at src. */
+static void decode(const decode_job *j, const unsigned char *src)
+{
+  int big = j->h->endian == NEND_BIG;
+  if (j->native)
+    decode_native(src, j->count, nrrd_type_size(j->h->type), big, j->out);
+  else
+    decode_binary(src, j->count, j->h->type, big, j->out);
+}
 
 static int skip_bytes(const decode_job *j, const unsigned char **src, size_t *n)
 {
@@ -138,7 +182,7 @@ static int read_raw(const decode_job *j, const unsigned char *src, size_t n)
   }
   if (n < need)
     return truncated(j->c, j->count, n / tsize);
-  decode_binary(src, j->count, j->h->type, j->h->endian == NEND_BIG, j->out);
+  decode(j, src);
   return 0;
 }
 
@@ -182,12 +226,110 @@ static int read_hex(const decode_job *j, const unsigned char *src, size_t n)
     free(bytes);
     return truncated(j->c, j->count, got / tsize);
   }
-  decode_binary(bytes, j->count, j->h->type, j->h->endian == NEND_BIG, j->out);
+  decode(j, bytes);
   free(bytes);
   return 0;
 }
 
-/* Ascii: numbers separated by whitespace or commas, parsed with strtod. */
+static int is_signed_int(nrrd_type t)
+{
+  return t == NT_INT8 || t == NT_INT16 || t == NT_INT32 || t == NT_INT64;
+}
+
+/* Ranges of the integer types, as magnitudes: [-neg_max, pos_max]. */
+static void int_range(nrrd_type t, uint64_t *neg_max, uint64_t *pos_max)
+{
+  static const uint64_t pos[] = {INT8_MAX, UINT8_MAX, INT16_MAX, UINT16_MAX, INT32_MAX,
+                                 UINT32_MAX, INT64_MAX, UINT64_MAX};
+  *pos_max = pos[t];
+  *neg_max = is_signed_int(t) ? pos[t] + 1 : 0;
+}
+
+/* Parses an ascii integer sample tok of integer type t exactly: a decimal
+ * integer, or failing that a number (strtod) with an integral value.  Sets
+ * *neg and the magnitude *mag; returns 0, -1 (not a number), -2 (not an
+ * integer) or -3 (out of the type's range). */
+static int parse_ascii_int(const char *tok, nrrd_type t, int *neg, uint64_t *mag)
+{
+  char *end;
+  const char *p = tok + (tok[0] == '+' || tok[0] == '-');
+  *neg = tok[0] == '-';
+  int r = 0;
+  if (*p >= '0' && *p <= '9') {
+    errno = 0;
+    unsigned long long v = strtoull(p, &end, 10);
+    if (*end == '\0') {
+      if (errno == ERANGE)
+        return -3;
+      *mag = v;
+      r = 1;
+    }
+  }
+  if (!r) {
+    double v = strtod(tok, &end);
+    if (end == tok || *end)
+      return -1;
+    if (!isfinite(v) || v != floor(v))
+      return -2;
+    if (fabs(v) >= 18446744073709551616.0) /* 2^64 */
+      return -3;
+    *mag = (uint64_t)fabs(v);
+  }
+  if (*mag == 0)
+    *neg = 0; /* -0 */
+  uint64_t neg_max, pos_max;
+  int_range(t, &neg_max, &pos_max);
+  return *mag > (*neg ? neg_max : pos_max) ? -3 : 0;
+}
+
+/* Stores ascii value number `i` (text tok) into the job's output. */
+static int store_ascii(const decode_job *j, size_t i, const char *tok)
+{
+  nrrd_type t = j->h->type;
+  if (!j->native || t == NT_FLOAT || t == NT_DOUBLE) {
+    char *end;
+    double v = strtod(tok, &end);
+    if (end == tok || *end)
+      return nrrd_fail_file(j->c, "has a bad ascii value at value %zu", i);
+    if (!j->native)
+      ((dcc_real *)j->out)[i] = (dcc_real)v;
+    else if (t == NT_FLOAT)
+      ((float *)j->out)[i] = (float)v;
+    else
+      ((double *)j->out)[i] = v;
+    return 0;
+  }
+  int neg;
+  uint64_t mag;
+  int r = parse_ascii_int(tok, t, &neg, &mag);
+  if (r == -1)
+    return nrrd_fail_file(j->c, "has a bad ascii value at value %zu", i);
+  if (r == -2)
+    return nrrd_fail_file(j->c, "has ascii value %zu '%s' that is not an integer (type %s)", i, tok,
+                          nrrd_type_name(t));
+  if (r == -3)
+    return nrrd_fail_file(j->c, "has ascii value %zu '%s' out of range for type %s", i, tok,
+                          nrrd_type_name(t));
+  unsigned char *dst = (unsigned char *)j->out + i * nrrd_type_size(t);
+  if (is_signed_int(t)) { /* signed: mag <= -INT_MIN of the type, so no overflow */
+    int64_t v = neg ? -(int64_t)(mag - 1) - 1 : (int64_t)mag;
+    int8_t v8 = (int8_t)v;
+    int16_t v16 = (int16_t)v;
+    int32_t v32 = (int32_t)v;
+    memcpy(dst, t == NT_INT8 ? (void *)&v8 : t == NT_INT16 ? (void *)&v16
+                : t == NT_INT32 ? (void *)&v32 : (void *)&v, nrrd_type_size(t));
+  } else { /* unsigned: neg only for -0, so mag is the value */
+    uint8_t v8 = (uint8_t)mag;
+    uint16_t v16 = (uint16_t)mag;
+    uint32_t v32 = (uint32_t)mag;
+    memcpy(dst, t == NT_UINT8 ? (void *)&v8 : t == NT_UINT16 ? (void *)&v16
+                : t == NT_UINT32 ? (void *)&v32 : (void *)&mag, nrrd_type_size(t));
+  }
+  return 0;
+}
+
+/* Ascii: numbers separated by whitespace or commas, parsed with strtod
+ * (integer types in native mode: exactly, see store_ascii). */
 static int read_ascii(const decode_job *j, const unsigned char *src, size_t n)
 {
   if (skip_bytes(j, &src, &n))
@@ -203,11 +345,11 @@ static int read_ascii(const decode_job *j, const unsigned char *src, size_t n)
     while (i < n && !is_blank(src[i]) && src[i] != ',' && k + 1 < sizeof tok)
       tok[k++] = (char)src[i++];
     tok[k] = '\0';
-    char *end;
-    double v = strtod(tok, &end);
-    if (end == tok || *end || (i < n && !is_blank(src[i]) && src[i] != ','))
+    if (i < n && !is_blank(src[i]) && src[i] != ',')
       return nrrd_fail_file(j->c, "has a bad ascii value at value %zu", got);
-    j->out[got++] = (dcc_real)v;
+    if (store_ascii(j, got, tok))
+      return -1;
+    got++;
   }
   return 0;
 }
@@ -264,7 +406,7 @@ static int read_gzip(const decode_job *j, const unsigned char *src, size_t n)
   if (r == 0 && got < skip + need)
     r = truncated(j->c, j->count, got > skip ? (got - skip) / tsize : 0);
   if (r == 0)
-    decode_binary(bytes + skip, j->count, j->h->type, j->h->endian == NEND_BIG, j->out);
+    decode(j, bytes + skip);
   free(bytes);
   return r;
 }
@@ -282,8 +424,8 @@ static int skip_lines(const decode_job *j, const unsigned char **src, size_t *n)
   return 0;
 }
 
-int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
-                   size_t len, size_t count, dcc_real *out)
+static int read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
+                     size_t len, size_t count, void *out, int native)
 {
   nrrd_ctx dc = *c;   /* messages about the data name the file that holds it */
   unsigned char *detached = NULL;
@@ -295,7 +437,7 @@ int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char 
     src = detached;
     dc.path = h->data_file;
   }
-  decode_job j = {&dc, h, count, out};
+  decode_job j = {&dc, h, count, out, native};
   int r = skip_lines(&j, &src, &n);
   if (r == 0) {
     switch (h->encoding) {
@@ -307,4 +449,16 @@ int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char 
   }
   free(detached);
   return r;
+}
+
+int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
+                   size_t len, size_t count, dcc_real *out)
+{
+  return read_data(c, h, file, len, count, out, 0);
+}
+
+int nrrd_read_data_native(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
+                          size_t len, size_t count, void *out)
+{
+  return read_data(c, h, file, len, count, out, 1);
 }

@@ -255,8 +255,9 @@ static int f_sizes(nrrd_header *h, char *v, char *why, size_t n)
     return -1;
   for (int i = 0; i < h->dim; i++) {
     long long s;
-    if (parse_int(tok[i], &s) || s < 1 || (unsigned long long)s > SIZE_MAX)
-      return snprintf(why, n, "axis %d size must be a positive integer", i), -1;
+    if (parse_int(tok[i], &s) || s < (h->allow_empty ? 0 : 1) || (unsigned long long)s > SIZE_MAX)
+      return snprintf(why, n, "axis %d size must be a %s integer", i,
+                      h->allow_empty ? "non-negative" : "positive"), -1;
     h->size[i] = (size_t)s;
   }
   return 0;
@@ -532,7 +533,7 @@ static int check_fields(const nrrd_ctx *c, nrrd_header *h)
   size_t limit = SIZE_MAX / 8;
   size_t n = 1;
   for (int i = 0; i < h->dim; i++) {
-    if (h->size[i] > limit / n)
+    if (n > 0 && h->size[i] > limit / n) /* n == 0: an empty axis (allow_empty) */
       return nrrd_fail_file(c, "has sizes too large for memory");
     n *= h->size[i];
   }
@@ -583,7 +584,14 @@ static int header_line(const nrrd_ctx *c, nrrd_header *h, const unsigned char *p
 
 int nrrd_parse_header(const nrrd_ctx *c, const unsigned char *buf, size_t len, nrrd_header *h)
 {
+  return nrrd_parse_header_opts(c, buf, len, h, 0);
+}
+
+int nrrd_parse_header_opts(const nrrd_ctx *c, const unsigned char *buf, size_t len, nrrd_header *h,
+                           unsigned flags)
+{
   header_init(h);
+  h->allow_empty = (flags & NRRD_ALLOW_EMPTY) != 0;
   if (check_magic(buf, len))
     return nrrd_fail_file(c, "is not a NRRD file (no NRRD000x magic)");
   size_t pos = 0;

@@ -2,9 +2,11 @@
  *
  * Reading is split in three steps: nrrd_header.c parses the text header into
  * an nrrd_header (validating every field it records), nrrd_data.c decodes
- * the samples into dcc_real, and image.c normalizes the axes into Diderot's
- * world space.  Every step reports failures through nrrd_fail*, which write
- * one line "input 'NAME': ..." into the caller's buffer and return -1.
+ * the samples into dcc_real (or, for exact integer sequences, into the
+ * file's own sample type), and image.c normalizes the axes into Diderot's
+ * world space (seq.c checks the layout of a dynamic sequence instead).
+ * Every step reports failures through nrrd_fail*, which write one line
+ * "input 'NAME': ..." into the caller's buffer and return -1.
  */
 #ifndef DCC_NRRD_READ_H
 #define DCC_NRRD_READ_H
@@ -59,6 +61,7 @@ typedef struct {
   char *data_file;                          /* detached data, resolved path; NULL: attached */
   size_t data_offset;                       /* attached data starts here in the header file */
   unsigned seen;                            /* bit per field id, to reject duplicates */
+  int allow_empty;                          /* parse option: axis sizes may be 0 (sequences) */
 } nrrd_header;
 
 typedef struct {
@@ -79,9 +82,16 @@ const char *nrrd_type_name(nrrd_type t);
 /* Reads a whole file (the header file, or with `data` set the detached data
  * file of c->path); *bytes is malloc'd (free it).  0 or -1 with message. */
 int nrrd_read_file(const nrrd_ctx *c, const char *path, int data, unsigned char **bytes, size_t *len);
+/* Reads all of standard input the same way (for the path "-"). */
+int nrrd_read_stdin(const nrrd_ctx *c, unsigned char **bytes, size_t *len);
 
 /* Parses and validates the header at the start of buf[0..len). */
 int nrrd_parse_header(const nrrd_ctx *c, const unsigned char *buf, size_t len, nrrd_header *h);
+/* The same with options: NRRD_ALLOW_EMPTY accepts axis sizes of 0 (an empty
+ * sequence); nrrd_parse_header(...) is nrrd_parse_header_opts(..., 0). */
+#define NRRD_ALLOW_EMPTY 1u
+int nrrd_parse_header_opts(const nrrd_ctx *c, const unsigned char *buf, size_t len, nrrd_header *h,
+                           unsigned flags);
 void nrrd_header_free(nrrd_header *h);
 /* Number of samples the header describes (product of the sizes). */
 size_t nrrd_header_count(const nrrd_header *h);
@@ -90,5 +100,13 @@ size_t nrrd_header_count(const nrrd_header *h);
  * file (used when the data is attached); a detached data file is read here. */
 int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
                    size_t len, size_t count, dcc_real *out);
+/* The same, but without conversion: out receives count samples of the
+ * header's own type (int8_t .. uint64_t, float, double; out holds
+ * count * nrrd_type_size(h->type) bytes) in host byte order.  Ascii values
+ * of an integer type are parsed exactly (an integral value such as "3.0" or
+ * "1e3" is accepted); one that is not an integer, or not in the type's
+ * range, is an error. */
+int nrrd_read_data_native(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,
+                          size_t len, size_t count, void *out);
 
 #endif /* DCC_NRRD_READ_H */

@@ -106,9 +106,9 @@ static int check_args(const char *path, int type, int naxes, const int *sizes,
     return fail(err, errlen, "cannot write '%s': %d axes (must be 1..16)", path, naxes);
   size_t n = 1;
   for (int i = 0; i < naxes; i++) {
-    if (sizes[i] < 1)
+    if (sizes[i] < 0)
       return fail(err, errlen, "cannot write '%s': axis %d has size %d", path, i, sizes[i]);
-    if ((size_t)sizes[i] > SIZE_MAX / 8 / n)
+    if (n && (size_t)sizes[i] > SIZE_MAX / 8 / n)
       return fail(err, errlen, "cannot write '%s': sizes too large", path);
     n *= (size_t)sizes[i];
     if (kinds && kinds[i] && !valid_kind(kinds[i]))

@@ -91,7 +91,9 @@ static void check_errors(void)
   CHECK(rc == -1 && strcmp(err, "cannot write '/nonexistent-dir-dcc/out.nrrd': No such file or directory") == 0,
         "writer error: %s", err);
   rc = dcc_nrrd_write(in_dir("zero.nrrd"), DCC_NRRD_FLOAT, 2, (const int[]){3, 0}, NULL, &x, err, sizeof err);
-  CHECK(rc == -1 && strstr(err, "axis 1 has size 0"), "size 0: %s", err);
+  CHECK(rc == 0, "size 0 (an empty list of 3-vectors): %s", err);
+  rc = dcc_nrrd_write(in_dir("neg.nrrd"), DCC_NRRD_FLOAT, 2, (const int[]){3, -1}, NULL, &x, err, sizeof err);
+  CHECK(rc == -1 && strstr(err, "axis 1 has size -1"), "size -1: %s", err);
   rc = dcc_nrrd_write(in_dir("bad.nrrd"), 99, 1, (const int[]){1}, NULL, &x, err, sizeof err);
   CHECK(rc == -1 && strstr(err, "unknown sample type"), "bad type: %s", err);
   rc = dcc_nrrd_write(in_dir("bad.nrrd"), DCC_NRRD_FLOAT, 1, (const int[]){1},
@@ -142,9 +144,9 @@ int main(void)
   check_types();
   check_errors();
   check_overwrite();
-  /* vec.nrrd, t.nrrd, o.nrrd and nothing else (no temporaries, no failed outputs) */
-  CHECK(dir_entries() == 3, "%d files left in %s", dir_entries(), dir);
-  unlink(in_dir("vec.nrrd")), unlink(in_dir("t.nrrd")), unlink(in_dir("o.nrrd"));
+  /* vec.nrrd, t.nrrd, o.nrrd, zero.nrrd and nothing else (no temporaries, no failed outputs) */
+  CHECK(dir_entries() == 4, "%d files left in %s", dir_entries(), dir);
+  unlink(in_dir("vec.nrrd")), unlink(in_dir("t.nrrd")), unlink(in_dir("o.nrrd")), unlink(in_dir("zero.nrrd"));
   rmdir(dir);
   return check_report("test_nrrd_roundtrip");
 }

@@ -26,7 +26,7 @@ PROGRAMS = sorted(p.stem for p in (RUNTIME / "tests").glob("*.c"))
 PRECISIONS = ("float", "double")
 # Extra configurations: name -> defines, and the programs built in them.
 DEFINES = {"float": [], "double": ["-DDCC_DOUBLE"], "long": ["-DDCC_LONG_INT"]}
-EXTRA_BUILDS = [("args_tool", "long")]
+EXTRA_BUILDS = [("args_tool", "long"), ("test_seq", "long")]
 CFLAGS = [
     "-O3",
     "-std=c11",

@@ -25,8 +25,12 @@ typedef float dcc_real;
 
 #ifdef DCC_LONG_INT
 typedef int64_t dcc_int;
+#define DCC_INT_MIN INT64_MIN
+#define DCC_INT_MAX INT64_MAX
 #else
 typedef int32_t dcc_int;
+#define DCC_INT_MIN INT32_MIN
+#define DCC_INT_MAX INT32_MAX
 #endif
 
 /* ---- images ---- */
@@ -53,10 +57,35 @@ int dcc_image_load(dcc_image *img, const char *input_name, const char *path,
                    int dim, int ncomp, char *err, size_t errlen);
 void dcc_image_free(dcc_image *img);
 
+/* ---- dynamic sequences (input T{} and load("f.nrrd")) ---- */
+enum { DCC_SEQ_REAL = 0, DCC_SEQ_INT = 1 };
+typedef struct {
+  uint32_t n;     /* number of elements */
+  int ncomp;      /* values per element: product of the element's tensor shape (1 for int/real/bool) */
+  int kind;       /* DCC_SEQ_REAL: data is dcc_real[n*ncomp]; DCC_SEQ_INT: dcc_int[n*ncomp] (bool: 0/1) */
+  void *data;     /* element-major: element i's components at [i*ncomp .. i*ncomp+ncomp-1]; NULL when n == 0 */
+} dcc_seq;
+/* Loads NRRD `path` ("-" = standard input) as the sequence input `input_name` with `ncomp`
+ * values per element of the given kind.  Returns 0, or -1 with one line (no newline) in err
+ * naming the input, the file and the problem, and *s left empty ({0}).
+ * The file must have no space information (no "space", "space dimension", "space
+ * directions" or "space origin" field).  Scalar elements (ncomp == 1): a 1-D NRRD of N
+ * samples, or a 2-D one whose axis 0 has size 1; ncomp > 1: a 2-D NRRD with axis 0 (the
+ * fastest) of size ncomp and axis 1 of size N.  Axis kinds are not checked; the element
+ * axis may have size 0 (an empty sequence: n == 0, data == NULL); N must be below
+ * UINT32_MAX.  Encodings, sample types and detached headers are those of dcc_image_load.
+ * Samples are converted to the element kind: DCC_SEQ_REAL converts every type to
+ * dcc_real; DCC_SEQ_INT takes integer samples exactly and float/double samples only when
+ * integral, and rejects values outside dcc_int's range (the message names the element). */
+int dcc_seq_load(dcc_seq *s, const char *input_name, const char *path, int ncomp, int kind,
+                 char *err, size_t errlen);
+void dcc_seq_free(dcc_seq *s);  /* frees data and resets to {0} */
+
 /* ---- NRRD output ---- */
 enum { DCC_NRRD_UINT8, DCC_NRRD_INT32, DCC_NRRD_INT64, DCC_NRRD_FLOAT, DCC_NRRD_DOUBLE };
 /* Writes a raw little-endian NRRD0004 file with `naxes` (1..16) axes of the
- * given sizes (fastest first, each >= 1) and optional per-axis kinds (kinds
+ * given sizes (fastest first, each >= 0: a 0 makes an empty array, which
+ * pynrrd reads but teem's unu refuses) and optional per-axis kinds (kinds
  * may be NULL; a NULL entry is written as "???", and the kinds line is
  * omitted when every entry is NULL).  The file is written to a temporary
  * name in the same directory and renamed into place, so no partial file is
@@ -104,6 +133,7 @@ typedef struct {
   int verbose;        /* -v/--verbose */
   int timing;         /* -t/--timing: program prints "usr=<seconds>" */
   const char *print_file; /* -print FILE or NULL */
+  uint64_t max_strands; /* -maxstrands N, population cap; 0 = default (from the memory size) */
 } dcc_run_opts;
 /* Parses the hest-style command line of the original Diderot executables:
  * -name/--name for each input; -o/--output FILE with one output, or
@@ -172,5 +202,6 @@ double dcc_cpu_time(void);
 #endif
 
 #include "dcc/kdtree.h"
+#include "dcc/world.h"
 
 #endif /* DCC_RUNTIME_H */

@@ -1,0 +1,190 @@
+/* dcc/world.h - strands and supersteps: the execution model of a dcc program
+ * (reference-semantics 5.1-5.5, decisions.md 5).
+ *
+ * A world holds the program's strands in one array (or two, for programs
+ * with bulk-synchronous supersteps) of fixed-size states, a status byte per
+ * strand, the worker pool and the k-d tree.  Generated code supplies a
+ * dcc_program: the state size, where `pos` lives, and block functions that
+ * run the strand methods over a range of strands; the runtime does the rest.
+ *
+ *  - Without supersteps (no communication, no `new`, no global update), each
+ *    strand runs to completion on its own (dcc_program.run_block).
+ *  - With supersteps, every active strand is updated once per superstep
+ *    (dcc_program.step_block) from the "in" states into the "out" states, so a
+ *    strand reading its neighbours (sphere() queries, P.field) always sees the
+ *    state as of the end of the previous superstep.  Then, sequentially: the
+ *    print output of the superstep is written in strand order, in and out are
+ *    swapped, dead strands are removed (order kept), strands made by `new`
+ *    join at the end ordered by (parent's index, creation order), and the
+ *    global update block runs.  So results never depend on the number of
+ *    workers.
+ *
+ * Strand order is creation order: initial strands in iteration order, then
+ * each superstep's newborns.  Indices are positions in that order among the
+ * strands still alive; they are what sphere() returns (ascending).
+ */
+#ifndef DCC_WORLD_H
+#define DCC_WORLD_H
+
+#include "dcc/runtime.h" /* a no-op when included from there */
+#include <stdbool.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* strand status */
+enum { DCC_ST_ACTIVE = 0, DCC_ST_STABLE = 1, DCC_ST_STABLE_SYNC = 2, DCC_ST_DEAD = 3 };
+/* what an update method returns */
+enum { DCC_ACTIVE = 0, DCC_STABILIZE = 1, DCC_DIE = 2 };
+/* strand sets of reductions: S.all (alive), S.active, S.stable */
+enum { DCC_SET_ALL = 0, DCC_SET_ACTIVE = 1, DCC_SET_STABLE = 2 };
+#define DCC_MAX_QUERY_DEPTH 8 /* sphere() loops nested in one another */
+
+/* ---- growable text buffers (print output of a block of strands) ---- */
+typedef struct {
+  char *buf;
+  size_t len, cap;
+  int failed; /* out of memory: text was lost */
+} dcc_strbuf;
+void dcc_sb_puts(dcc_strbuf *b, const char *s);
+void dcc_sb_real(dcc_strbuf *b, dcc_real x); /* 9 (float) / 17 (double) significant digits */
+void dcc_sb_int(dcc_strbuf *b, dcc_int x);
+void dcc_sb_bool(dcc_strbuf *b, int v);      /* true / false */
+void dcc_sb_free(dcc_strbuf *b);
+
+typedef struct dcc_world dcc_world;
+typedef struct dcc_block dcc_block;
+
+/* What the generated code of a strand method sees of the world.  One per
+ * worker (and one for the sequential parts); the runtime sets the fields
+ * before calling generated code. */
+typedef struct dcc_ctx {
+  dcc_world *W;
+  void *G;              /* the program's globals */
+  const void *in;       /* strand states of the previous superstep (neighbour reads) */
+  void *out;            /* where a superstep writes the updated states (== in without supersteps) */
+  uint8_t *status;
+  uint32_t n;           /* strands in the array */
+  uint32_t self;        /* index of the strand being run (UINT32_MAX: none) */
+  dcc_strbuf *pr;       /* print output goes here */
+  dcc_block *blk;       /* the block of strands being run */
+  int worker;
+  int failed;           /* a run-time error was recorded in this block: stop it */
+  uint32_t maxsteps;    /* without supersteps: the most steps a strand of this worker took */
+  dcc_idbuf nbr[DCC_MAX_QUERY_DEPTH]; /* sphere() results, one buffer per loop depth */
+} dcc_ctx;
+
+typedef struct {
+  size_t strand_size;   /* sizeof the generated dcc_strand_t */
+  int bsp;              /* bulk-synchronous supersteps with double-buffered state */
+  int collection;       /* initially { ... }: outputs hold the stable strands */
+  int prints;           /* strand methods print */
+  int pos_dim;          /* 1..3: sphere() queries over `pos`; 0: none */
+  size_t pos_offset;    /* offset of the strand's dcc_real pos[pos_dim] */
+  /* without supersteps: run strands [begin,end) to completion or the step limit */
+  void (*run_block)(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit);
+  /* with supersteps: one update of every active strand in [begin,end) */
+  void (*step_block)(dcc_ctx *X, uint32_t begin, uint32_t end);
+  /* the strand's stabilize method (for stabilize in the global block) */
+  void (*stabilize)(dcc_ctx *X, void *strand);
+  /* the global update block, or NULL */
+  void (*global_update)(dcc_ctx *X);
+} dcc_program;
+
+/* A world for prog with globals G (owned by the caller).  Output of print goes
+ * to `out` (stdout if NULL).  NULL when out of memory. */
+dcc_world *dcc_world_new(const dcc_program *prog, void *G, FILE *out);
+/* Starts nworkers workers (<= 0: one per core).  0 or -1 (message in the
+ * world's error). */
+int dcc_world_start(dcc_world *W, int nworkers);
+int dcc_world_nworkers(const dcc_world *W);
+void dcc_world_set_verbose(dcc_world *W, int verbose);
+void dcc_world_set_name(dcc_world *W, const char *name); /* prefix of progress messages */
+void dcc_world_set_output(dcc_world *W, FILE *out);      /* where print goes (stdout if NULL) */
+/* Population cap: `new` beyond max strands (alive + born this superstep) is an
+ * error.  0 selects the default, derived from the physical memory. */
+void dcc_world_set_max_strands(dcc_world *W, uint64_t max);
+uint64_t dcc_world_max_strands(const dcc_world *W);
+/* The context for sequential generated code (global init, global update). */
+dcc_ctx *dcc_world_ctx(dcc_world *W);
+dcc_pool *dcc_world_pool(dcc_world *W);
+/* Makes n initial strands (status active, state zeroed: the caller
+ * initializes them, e.g. with dcc_pool_for over dcc_world_states).  -1 when
+ * n exceeds the cap or memory. */
+int dcc_world_alloc(dcc_world *W, uint64_t n);
+/* Runs init_block over blocks of the strands [0, n) on the workers (creation
+ * of the initial strands); 0, or -1 when one failed. */
+int dcc_world_init_strands(dcc_world *W, void (*init_block)(dcc_ctx *X, uint32_t begin, uint32_t end));
+/* Runs until no strand is active or after `limit` supersteps (0: no limit).
+ * Returns 0, or -1 when a strand failed (dcc_world_error says why). */
+int dcc_world_run(dcc_world *W, uint32_t limit);
+/* Flushes what sequential code printed through dcc_world_ctx and reports a
+ * failure it recorded: 0 or -1. */
+int dcc_world_sync(dcc_world *W);
+
+uint32_t dcc_world_nstrands(const dcc_world *W);    /* in the array: alive, and dead not yet removed */
+void *dcc_world_states(dcc_world *W);                /* the current states */
+const uint8_t *dcc_world_status(const dcc_world *W);
+uint32_t dcc_world_num_active(const dcc_world *W);
+uint32_t dcc_world_num_stable(const dcc_world *W);
+uint32_t dcc_world_steps(const dcc_world *W);       /* supersteps taken (max over strands without supersteps) */
+const char *dcc_world_error(const dcc_world *W);    /* "" when none */
+void dcc_world_free(dcc_world *W);
+
+/* ---- called by generated code ---- */
+/* Records a run-time error of the strand being run (the first one of the
+ * block wins, and the first block in strand order is reported). */
+void dcc_fail(dcc_ctx *X, const char *fmt, ...)
+#ifdef __GNUC__
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+/* 0 <= i < n, else records "index i out of range" at site and returns false. */
+bool dcc_index_fail(dcc_ctx *X, const char *site, int64_t i, uint64_t n);
+static inline bool dcc_index_ok(dcc_ctx *X, const char *site, int64_t i, uint64_t n)
+{
+  return (uint64_t)i < n ? true : dcc_index_fail(X, site, i, n);
+}
+/* Room for a strand made by `new` (to be initialized by the caller), or NULL
+ * after recording an error when the population cap is reached. */
+void *dcc_spawn(dcc_ctx *X);
+/* The ids of the strands within radius r of centre (other than the caller),
+ * ascending, into X->nbr[depth]. */
+void dcc_sphere(dcc_ctx *X, const dcc_real *centre, dcc_real r, int depth);
+/* stabilize; / die; in the global update block: every active strand. */
+void dcc_stabilize_all(dcc_ctx *X);
+void dcc_die_all(dcc_ctx *X);
+uint32_t dcc_num_active(const dcc_ctx *X);
+uint32_t dcc_num_stable(const dcc_ctx *X);
+uint32_t dcc_num_strands(const dcc_ctx *X);   /* alive: active + stable */
+/* Ends a print statement (streams the text when the world prints directly). */
+void dcc_print_end(dcc_ctx *X);
+
+static inline bool dcc_in_set(uint8_t status, int set)
+{
+  switch (set) {
+  case DCC_SET_ACTIVE: return status == DCC_ST_ACTIVE;
+  case DCC_SET_STABLE: return status == DCC_ST_STABLE || status == DCC_ST_STABLE_SYNC;
+  default: return status != DCC_ST_DEAD;
+  }
+}
+
+/* Element c of element i of a dynamic sequence (bounds checked). */
+static inline dcc_real dcc_seq_real(const dcc_seq *s, dcc_int i, int c, dcc_ctx *X, const char *site)
+{
+  return dcc_index_ok(X, site, (int64_t)i, s->n) ? ((const dcc_real *)s->data)[(size_t)i * (size_t)s->ncomp + (size_t)c]
+                                                 : 0;
+}
+static inline dcc_int dcc_seq_int(const dcc_seq *s, dcc_int i, int c, dcc_ctx *X, const char *site)
+{
+  return dcc_index_ok(X, site, (int64_t)i, s->n) ? ((const dcc_int *)s->data)[(size_t)i * (size_t)s->ncomp + (size_t)c]
+                                                 : 0;
+}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* DCC_WORLD_H */
