@@ -68,6 +68,7 @@ class Checker(ExprChecker):
         self.props: set[str] = set()
         self.defining = ""
         self.kernel_alias: dict[str, str] = {}
+        self.new_spans: list[Span] = []
 
     # ------------------------------------------------------------ types
 
@@ -140,6 +141,11 @@ class Checker(ExprChecker):
             self.error(self.end_span(), "the program has no 'initially' (strand creation)")
         for i in inits[1:]:
             self.error(i.span, "only one 'initially' is allowed")
+        if inits and inits[0].kind == "array":
+            for sp in self.new_spans:
+                self.error(sp, "'new' needs a strand collection: this program creates its strands as "
+                               "a grid ('initially [ ... ]'), whose shape is fixed; use "
+                               "'initially { ... }'")
         blocks: dict[str, A.GlobalBlock] = {}
         for g in (d for d in decls if isinstance(d, A.GlobalBlock)):
             if g.kind in blocks:
@@ -495,6 +501,7 @@ class Checker(ExprChecker):
         if not self.in_update():
             self.error(s.span, "'new' is only allowed in a strand's update method")
         self.props.add("NewStrands")
+        self.new_spans.append(Span(s.span.line, s.span.col, s.span.line, s.span.col + 3))
         return replace(s, args=self.strand_args(s.span, s.strand, s.args, "new"))
 
     def s_Print(self, s: A.Print) -> A.Stmt:
