@@ -6,9 +6,12 @@
  * written under a fresh temporary name in the same directory ("<path>.tmp-
  * <pid>-<n>", created with O_EXCL) and renamed over `path` only when every
  * byte is written, so readers never see a partial file and a failed write
- * leaves nothing behind.
+ * leaves nothing behind.  That is for regular files (or new names); a
+ * symbolic link is followed (its target is replaced, not the link), and
+ * anything else that exists - /dev/null, a FIFO, a terminal - is written to
+ * directly, never replaced.  Every write error (ENOSPC, /dev/full) fails.
  */
-#define _POSIX_C_SOURCE 200809L
+#define _XOPEN_SOURCE 700 /* realpath, lstat */
 #include "dcc/runtime.h"
 
 #include <errno.h>
@@ -17,6 +20,7 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 static const char *const type_names[] = {"uint8", "int32", "int64", "float", "double"};
@@ -143,21 +147,62 @@ static FILE *open_temp(const char *path, char **tmp)
   return NULL;
 }
 
+/* Header and samples to an open stream; 0, or -1 with errno set. */
+static int write_all(FILE *f, int type, int naxes, const int *sizes, const char *const *kinds,
+                     const void *data, size_t count)
+{
+  write_header(f, type, naxes, sizes, kinds);
+  if (write_samples(f, data, count, dcc_nrrd_type_size(type)) != 0 || fflush(f) != 0 || ferror(f))
+    return -1;
+  return 0;
+}
+
+/* Writes straight into an existing non-regular file (a device or a FIFO). */
+static int write_stream(const char *path, int type, int naxes, const int *sizes,
+                        const char *const *kinds, const void *data, size_t count, char *err, size_t errlen)
+{
+  FILE *f = fopen(path, "wb");
+  if (!f)
+    return fail(err, errlen, "cannot write '%s': %s", path, strerror(errno));
+  int bad = write_all(f, type, naxes, sizes, kinds, data, count);
+  int e = errno;
+  if (fclose(f) != 0 && !bad)
+    bad = 1, e = errno;
+  return bad ? fail(err, errlen, "cannot write '%s': %s", path, strerror(e)) : 0;
+}
+
 int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
                    const char *const *kinds, const void *data, char *err, size_t errlen)
 {
   size_t count = 0;
   if (check_args(path, type, naxes, sizes, kinds, &count, err, errlen))
     return -1;
+  struct stat st;
+  if (stat(path, &st) == 0) {
+    if (S_ISDIR(st.st_mode))
+      return fail(err, errlen, "cannot write '%s': it is a directory", path);
+    if (!S_ISREG(st.st_mode))
+      return write_stream(path, type, naxes, sizes, kinds, data, count, err, errlen);
+  }
+  /* a symbolic link to a regular file: replace the file it names */
+  char *target = NULL;
+  struct stat lst;
+  if (lstat(path, &lst) == 0 && S_ISLNK(lst.st_mode)) {
+    target = realpath(path, NULL);
+    if (!target) /* a dangling link: create its target through it */
+      return write_stream(path, type, naxes, sizes, kinds, data, count, err, errlen);
+    path = target;
+  }
   char *tmp = NULL;
   FILE *f = open_temp(path, &tmp);
   if (!f) {
     int e = errno;
     free(tmp);
-    return fail(err, errlen, "cannot write '%s': %s", path, strerror(e));
+    int rc = fail(err, errlen, "cannot write '%s': %s", path, strerror(e));
+    free(target);
+    return rc;
   }
-  write_header(f, type, naxes, sizes, kinds);
-  int bad = write_samples(f, data, count, dcc_nrrd_type_size(type)) != 0 || ferror(f);
+  int bad = write_all(f, type, naxes, sizes, kinds, data, count);
   int e = errno;
   if (fclose(f) != 0 && !bad)
     bad = 1, e = errno;
@@ -166,5 +211,15 @@ int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
   if (bad)
     unlink(tmp);
   free(tmp);
-  return bad ? fail(err, errlen, "cannot write '%s': %s", path, strerror(e)) : 0;
+  int rc = bad ? fail(err, errlen, "cannot write '%s': %s", path, strerror(e)) : 0;
+  free(target);
+  return rc;
+}
+
+int dcc_remove_output(const char *path)
+{
+  struct stat st;
+  if (lstat(path, &st) != 0 || !S_ISREG(st.st_mode))
+    return 0; /* only regular files this program wrote are removed */
+  return remove(path);
 }

@@ -83,3 +83,39 @@ def test_failed_output_leaves_no_partial_results(compile_program):
     assert not (exe.workdir / "a.nrrd").exists()
     exe.run("-o-a", "a.nrrd", "-o-b", "b.nrrd")
     assert list(exe.output("b.nrrd")) == [0.0, 2.0, 4.0, 6.0]
+
+
+TWO = ("strand s(int i) {\n  output real a = real(i);\n  output real b = 2.0*real(i);\n"
+       "  update { stabilize; }\n}\ninitially [ s(i) | i in 0..3 ];\n")
+
+
+def test_outputs_to_special_files_are_streamed_not_replaced(compile_program, tmp_path):
+    """-o /dev/null writes into the device (never replaces it, even as root); a FIFO
+    gets the data; a symbolic link is followed (its target is written, the link
+    stays); /dev/full is a write error, exit 1."""
+    import os
+    import stat
+    import threading
+    exe = compile_program(TWO, "two")
+    exe.run("-o-a", "/dev/null", "-o-b", "b.nrrd")
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    target = tmp_path / "target.nrrd"
+    target.write_text("old")
+    (tmp_path / "link.nrrd").symlink_to(target)
+    exe.run("-o-a", "link.nrrd", "-o-b", "b.nrrd")
+    assert (tmp_path / "link.nrrd").is_symlink()
+    assert list(exe.output("target.nrrd")) == [0.0, 1.0, 2.0, 3.0]
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    exe.run("-o-a", "fifo", "-o-b", "b.nrrd")
+    reader.join(10)
+    assert got and got[0].startswith(b"NRRD0004") and got[0].endswith(np.arange(4, dtype="<f4").tobytes())
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    if os.path.exists("/dev/full"):
+        r = exe.run("-o-a", "a.nrrd", "-o-b", "/dev/full", check=False)
+        assert "/dev/full" in one_line_error(r) and "No space left" in r.stderr
+        assert not (tmp_path / "a.nrrd").exists()     # a.nrrd was written first, then removed
+        assert stat.S_ISCHR(os.stat("/dev/full").st_mode)

@@ -87,11 +87,16 @@ enum { DCC_NRRD_UINT8, DCC_NRRD_INT32, DCC_NRRD_INT64, DCC_NRRD_FLOAT, DCC_NRRD_
  * given sizes (fastest first, each >= 0: a 0 makes an empty array, which
  * pynrrd reads but teem's unu refuses) and optional per-axis kinds (kinds
  * may be NULL; a NULL entry is written as "???", and the kinds line is
- * omitted when every entry is NULL).  The file is written to a temporary
- * name in the same directory and renamed into place, so no partial file is
- * ever left.  Returns 0 on success, -1 with a one-line message in err. */
+ * omitted when every entry is NULL).  A regular file (or a new name) is
+ * written to a temporary name in the same directory and renamed into place,
+ * so no partial file is ever left; a symbolic link is followed; an existing
+ * non-regular file (/dev/null, a FIFO) is written to directly.  Returns 0 on
+ * success, -1 with a one-line message in err (write errors included). */
 int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
                    const char *const *kinds, const void *data, char *err, size_t errlen);
+/* Removes an output written earlier by dcc_nrrd_write when a later one failed:
+ * only a regular file (never a device, FIFO or link).  0 or -1. */
+int dcc_remove_output(const char *path);
 /* Bytes per sample of a DCC_NRRD_* type (0 for an unknown type). */
 size_t dcc_nrrd_type_size(int type);
 
