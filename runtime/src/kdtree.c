@@ -9,12 +9,15 @@
  * with x[axis] >= split.  Nodes are stored in preorder: the left child
  * follows its parent.  Arrays are sized for n and only ever grow.
  *
- * Query: depth-first with an explicit stack, so the tree is only read.  The
- * far child of a split is skipped when d*d >= r*r for d = c[axis] - split.
- * That is exact in floating point: for a point p beyond the split, rounding
- * is monotone, so fl((p-c)^2) on that axis is >= fl(d*d), and a rounded sum
- * of non-negative terms is >= each term; hence dcc_kd_dist2(p, c) >= r*r and
- * p fails the test anyway.  Leaves apply exactly dcc_kd_dist2(p, c) < r*r,
+ * Query: depth-first with an explicit stack, so the tree is only read.  Each
+ * stacked cell carries, per axis, the distance off[k] from the centre to the
+ * cell (|c[axis] - split| of the last split crossed on that axis, 0 if none),
+ * and a far child is skipped when fl(sum off[k]^2), summed in the order of
+ * dcc_kd_dist2, is >= r*r.  That is exact in floating point: for a point p in
+ * the cell, rounding is monotone, so fl(|p[k]-c[k]|) >= off[k] on every axis,
+ * then fl((p-c)^2) >= fl(off^2) term by term, and a rounded sum is monotone
+ * in each term; hence dcc_kd_dist2(p, c) >= r*r and p fails the test anyway.
+ * Leaves apply exactly dcc_kd_dist2(p, c) < r*r,
  * as the brute-force search does, and the ids found are sorted ascending
  * (insertion sort, or LSD radix sort using the buffer's spare capacity), so
  * both searches return identical sequences.
@@ -323,28 +326,52 @@ static inline void scan_leaf(const kd_point *p, uint32_t cnt, const dcc_real *c,
   out->len += found;
 }
 
-/* The traversal; called with a constant dim so each gets its own unrolled copy. */
+/* A lower bound on dcc_kd_dist2 from the centre to any point of a cell, from the
+ * per-axis distances off[] to the cell (0 where the centre lies within the
+ * cell's extent), summed in the same order, so it never exceeds the distance
+ * test's value for a point of the cell. */
+static inline dcc_real cell_bound(const dcc_real *off, int dim)
+{
+  dcc_real s = 0;
+  for (int k = 0; k < dim; k++) {
+    dcc_real t = off[k] * off[k];
+    s = s + t;
+  }
+  return s;
+}
+
+typedef struct {
+  uint32_t node;
+  dcc_real off[3];
+} kd_frame;
+
+/* The traversal; called with a constant dim so each gets its own unrolled copy.
+ * A far child is skipped when its cell's bound is >= r*r (see the file comment:
+ * each per-axis offset is a rounded distance to a split plane, which is <= the
+ * rounded distance of any point beyond it, and rounding is monotone). */
 static inline int search(const dcc_kdtree *t, const dcc_real *c, dcc_real rr, uint32_t self,
                          int dim, dcc_idbuf *out)
 {
-  uint32_t stack[STACK_DEPTH];
+  kd_frame stack[STACK_DEPTH];
   int top = 0;
-  stack[top++] = 0;
+  stack[top++] = (kd_frame){0, {0, 0, 0}};
   while (top > 0) {
-    const kd_node *nd = &t->nodes[stack[--top]];
-    if (!nd->right) {
-      uint32_t cnt = nd->end - nd->begin;
-      if (idbuf_reserve(out, cnt) < 0)
-        return -1;
-      scan_leaf(t->points + nd->begin, cnt, c, rr, self, dim, out);
-      continue;
+    kd_frame f = stack[--top];
+    const kd_node *nd = &t->nodes[f.node];
+    while (nd->right) {
+      dcc_real d = c[nd->axis] - nd->split;
+      uint32_t left = (uint32_t)(nd - t->nodes) + 1, right = nd->right;
+      kd_frame far = f;
+      far.node = d < 0 ? right : left;
+      far.off[nd->axis] = d < 0 ? -d : d;
+      if (cell_bound(far.off, dim) < rr) /* the far side may hold points */
+        stack[top++] = far;
+      nd = &t->nodes[d < 0 ? left : right];
     }
-    dcc_real d = c[nd->axis] - nd->split;
-    dcc_real dd = d * d;
-    uint32_t left = (uint32_t)(nd - t->nodes) + 1, right = nd->right;
-    if (dd < rr) /* the far side may hold points: visit both */
-      stack[top++] = d < 0 ? right : left;
-    stack[top++] = d < 0 ? left : right;
+    uint32_t cnt = nd->end - nd->begin;
+    if (idbuf_reserve(out, cnt) < 0)
+      return -1;
+    scan_leaf(t->points + nd->begin, cnt, c, rr, self, dim, out);
   }
   return 0;
 }

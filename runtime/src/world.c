@@ -20,6 +20,7 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 struct dcc_block {
@@ -566,14 +567,36 @@ static int add_newborns(dcc_world *W)
   return 0;
 }
 
+/* Peak resident memory in MiB: VmHWM of this program's own address space (Linux;
+ * unlike getrusage's ru_maxrss it does not count a parent's memory from before exec). */
+static double peak_memory_mib(void)
+{
+  FILE *f = fopen("/proc/self/status", "r");
+  char line[256];
+  double kb = -1;
+  while (f && fgets(line, sizeof line, f))
+    if (strncmp(line, "VmHWM:", 6) == 0)
+      kb = atof(line + 6);
+  if (f)
+    fclose(f);
+  struct rusage ru;
+  if (kb < 0 && getrusage(RUSAGE_SELF, &ru) == 0)
+    kb = (double)ru.ru_maxrss;
+  return kb / 1024.0;
+}
+
+/* -v: at most two progress lines a second, and a last one with the peak memory. */
 static void report(dcc_world *W, int last)
 {
   double now = dcc_time_now();
   if (!W->verbose || (!last && now - W->t_report < 0.5))
     return;
-  fprintf(stderr, "%s: superstep %u: %u active, %u stable, %u strands (%.3f s, %.3f ms/superstep)\n",
+  fprintf(stderr, "%s: superstep %u: %u active, %u stable, %u strands (%.3f s, %.3f ms/superstep)",
           W->name, W->steps, W->nactive, W->nstable, W->n, now - W->t_start,
           W->steps ? 1e3 * (now - W->t_start) / W->steps : 0.0);
+  if (last)
+    fprintf(stderr, ", peak memory %.1f MiB", peak_memory_mib());
+  fputc('\n', stderr);
   W->t_report = now;
 }
 

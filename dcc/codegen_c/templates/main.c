@@ -179,8 +179,8 @@ int main(int argc, char **argv)
     }
     if (dcc_world_alloc(W, nstrands) != 0) goto failed;
     if (opts.verbose)
-        fprintf(stderr, "%s: %llu strands, %d workers\n", prog, (unsigned long long)nstrands,
-                dcc_world_nworkers(W));
+        fprintf(stderr, "%s: %llu strands of %zu bytes, %d workers\n", prog, (unsigned long long)nstrands,
+                sizeof(dcc_strand_t), dcc_world_nworkers(W));
     if (dcc_world_init_strands(W, dcc_init_block) != 0) goto failed;
     if (dcc_world_run(W, opts.limit) != 0) goto failed;
     if (opts.verbose && !DCC_BSP)
