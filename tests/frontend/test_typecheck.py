@@ -243,8 +243,10 @@ def test_program_level_rules() -> None:
     with pytest.raises(CompileError, match="no strand definition"):
         check(parse("input real x;"))
     src = STRAND.replace("update { stabilize; }", "update { new S(1); die; continue; }")
-    prog = check(parse(src))
-    assert {"NewStrands", "StrandsMayDie", "StrandArray"} <= prog.props
+    with pytest.raises(CompileError, match="'new' needs a strand collection"):
+        check(parse(src))
+    prog = check(parse(src.replace("initially [", "initially {").replace("];", "};")))
+    assert {"NewStrands", "StrandsMayDie"} <= prog.props and "StrandArray" not in prog.props
     ok = "real g = 0;\n" + STRAND + "global { g += 1; stabilize; }\n"
     assert "StabilizeAll" in check(parse(ok)).props
     two = STRAND.replace("strand S", "strand T").replace("S(i)", "T(i)")
