@@ -57,9 +57,11 @@ class Ctx:
     facts: frozenset[Fact] = frozenset()
     func_depth: int = 0
     block: str = ""                         # 'global' in the global update block
+    sphere_depth: int = 0                   # sphere() loops around this code
 
     def child(self, facts: frozenset[Fact] = frozenset()) -> Ctx:
-        return Ctx(dict(self.env), dict(self.cache), self.facts | facts, self.func_depth, self.block)
+        return Ctx(dict(self.env), dict(self.cache), self.facts | facts, self.func_depth, self.block,
+                   self.sphere_depth)
 
 
 @dataclass
@@ -356,6 +358,9 @@ class Translator:
                 body_fn(bb, cctx)
                 loop = ir.StrandLoop(it, which, (), bb.body())
             case A.Prim(op="sphere", args=args):
+                if ctx.sphere_depth >= 8:
+                    raise unsupported(dom.span, "a sphere() loop inside 8 others")
+                cctx.sphere_depth += 1
                 targs = [self.expr(a, b, ctx) for a in args]
                 if len(targs) == 1:
                     targs.insert(0, self.read_slot(self.state["pos"], b, ctx))

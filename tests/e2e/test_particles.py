@@ -227,6 +227,16 @@ def test_appD2_edges_equal_brute_force(appD2):
     assert got == brute_edges(p, 0.2)     # same pairs, same order (strand order, then ascending)
 
 
+def test_appD2_default_input_loads_pos_nrrd(appD2):
+    """`input vec3{} ipos = load("pos.nrrd");`: without -ipos the default file is read."""
+    p = np.array([[0, 0, 0], [0.1, 0, 0], [1, 1, 1], [1.05, 1, 1]], dtype=np.float32)
+    points.write_points(p, appD2.workdir / "pos.nrrd", "raw")
+    r = appD2.run("-rad", 0.2, "-o", "foo.nrrd")
+    assert r.stdout.split() == ["0", "1", "2", "3"]
+    r = appD2.run("-rad", 0.2, "-o", "foo.nrrd", "-ipos", "missing.nrrd", check=False)
+    assert r.returncode == 1 and "ipos" in r.stderr and "missing.nrrd" in r.stderr
+
+
 coord = st.one_of(st.floats(-2, 2, width=32), st.sampled_from([0.0, 0.5, 1e6, -1e6]),
                   st.integers(-2, 2).map(float))
 
