@@ -16,7 +16,8 @@ from dcc.options import Options
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = re.compile(r"\s+|//[^\n]*|\"[^\"]*\"|[A-Za-z_][A-Za-z_0-9']*|\d+\.\d+|\d+|\S")
 SOURCES = {p.name: p.read_text() for p in (ROOT / "programs/paper").glob("*.diderot")
-           if p.name in ("fig2.diderot", "appC.diderot", "sec41_critical.diderot")}
+           if p.name in ("fig2.diderot", "appC.diderot", "sec41_critical.diderot", "fig4.diderot",
+                         "appD2.diderot")}
 
 
 def tokens(text: str) -> list[str]:
@@ -39,7 +40,8 @@ def mutated(draw):
             toks.insert(i, toks[j])
         else:
             toks[i] = draw(st.sampled_from(["+", "-", "*", "•", "⊗", "∇", "1", "0.5", "x", "(", ")",
-                                            "[", "]", ";", "F", "pos", "if", "else", "|"]))
+                                            "[", "]", ";", "F", "pos", "if", "else", "|", "sphere",
+                                            "new", "die", "stabilize", "P", "{", "}", "sum", "in"]))
     return "".join(toks)
 
 

@@ -321,3 +321,45 @@ def test_print_order_is_strand_order_in_each_superstep(compile_program):
         want.append(f"global {it} active {len(alive)}")
     assert not alive
     assert lines == want
+
+
+NEIGHBOURS_2D = """
+input vec2{} p ("positions");
+input real r ("radius");
+strand s (vec2 p0) {
+  output vec2 pos = p0;
+  output int nn = 0;
+  output real far = 0;
+  update {
+    nn = sum { 1 | P in sphere(r) };
+    far = max { |P.pos - pos| | P in sphere(pos + [0.25, 0], r) };
+    stabilize;
+  }
+}
+initially { s(p{i}) | i in 0 .. length(p)-1 };
+"""
+
+
+def test_vec2_positions(tmp_path, compile_program):
+    """sphere(r) and sphere(centre, r) with a vec2 `pos`, against brute force in
+    float32 with the runtime's operation order."""
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-1, 1, (300, 2)).astype(np.float32)
+    a = np.ascontiguousarray(pts.T)
+    nrrd.write(str(tmp_path / "p.nrrd"), a, {"kinds": ["2-vector", "list"], "encoding": "raw"}, index_order="F")
+    exe = compile_program(NEIGHBOURS_2D, "nb2")
+    runs_alike(exe, "-p", "p.nrrd", "-r", 0.2, "-o-nn", "nn.nrrd", "-o-pos", "pos.nrrd", "-o-far", "far.nrrd")
+    r2 = np.float32(0.2) * np.float32(0.2)
+
+    def within(c):
+        d = pts - c
+        return (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) < r2
+    nn = [int(np.sum(within(q))) - 1 for q in pts]
+    far = []
+    for i, q in enumerate(pts):
+        hit = within(q + np.array([0.25, 0], np.float32))
+        hit[i] = False
+        far.append(np.max(np.linalg.norm(pts[hit] - q, axis=1)) if hit.any() else -np.inf)
+    assert list(exe.output("nn.nrrd")) == nn
+    assert np.allclose(exe.output("far.nrrd"), far, rtol=1e-6)
+    assert np.array_equal(exe.output("pos.nrrd"), pts)
