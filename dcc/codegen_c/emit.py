@@ -125,11 +125,15 @@ def c_string(s: str) -> str:
     return '"' + "".join(out) + '"'
 
 
+def slot_field(name: str) -> str:
+    """C member (and component index) of a slot name such as `pos#2`."""
+    base, _, comp = name.partition("#")
+    return base.replace("'", "_p").replace("$", "_") + (f"[{comp}]" if comp else "")
+
+
 def slot_lvalue(s: ir.Slot) -> str:
-    base, _, comp = s.name.partition("#")
-    base = base.replace("'", "_p").replace("$", "_")
     prefix = {"input": "G->in_", "global": "G->gv_", "state": "self->sv_", "local": "lv_"}[s.kind]
-    return f"{prefix}{base}" + (f"[{comp}]" if comp else "")
+    return prefix + slot_field(s.name)
 
 
 def is_dynseq(ty: object) -> bool:
@@ -347,7 +351,7 @@ class FuncEmitter:
                 return (f"dcc_index_ok(X, {site}, (int64_t){a[1]}, {n}) ? "
                         f"{a[0]}[(size_t){a[1]} * {m} + {c}] : 0")
             case "strand_get":
-                return f"((const dcc_strand_t *)X->in)[{a[0]}].{slot_lvalue(ir.Slot('state', str(s.attr('name')), s.dst.ty)).removeprefix('self->')}"
+                return f"((const dcc_strand_t *)X->in)[{a[0]}].sv_{slot_field(str(s.attr('name')))}"
             case "dseq_len":
                 return f"(dcc_int){a[0]}->n"
             case "dseq_get":

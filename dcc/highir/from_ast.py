@@ -549,9 +549,9 @@ class Translator:
                         init.kind, tuple(i.var for i in init.iters), self.counter[0])
         mod.info["image_defaults"] = image_defaults
         mod.info["bsp"] = bool(p.props & BSP_PROPS)
-        pos = self.state.get("pos")
-        mod.info["pos_dim"] = (max(1, len(pos.ty.shape) and pos.ty.shape[0])
-                               if pos is not None and "StrandCommunication" in p.props else 0)
+        pos = self.state.get("pos")          # real, vec2 or vec3 (checked by the type checker)
+        queries = pos is not None and "StrandCommunication" in p.props
+        mod.info["pos_dim"] = (pos.ty.shape[0] if pos.ty.shape else 1) if queries else 0
         return mod
 
     def grid_func(self, init: A.Initially) -> ir.Func:
@@ -614,19 +614,21 @@ class Translator:
         return ir.Func(name, (), b.body())
 
 
-def _assigned(node: object) -> set[str]:
-    """Names assigned anywhere under an AST statement."""
-    out: set[str] = set()
+def _nodes(node: object):
+    """Every AST node under node (pre-order), node included."""
     stack = [node]
     while stack:
         n = stack.pop()
-        if isinstance(n, A.Assign):
-            out.add(n.name)
         if isinstance(n, tuple):
             stack.extend(n)
-        elif hasattr(n, "__dataclass_fields__") and not isinstance(n, A.Expr.__args__):
+        elif hasattr(n, "__dataclass_fields__"):
+            yield n
             stack.extend(getattr(n, f) for f in n.__dataclass_fields__ if f not in ("span", "ty"))
-    return out
+
+
+def _assigned(node: object) -> set[str]:
+    """Names assigned anywhere under an AST statement."""
+    return {n.name for n in _nodes(node) if isinstance(n, A.Assign)}
 
 
 def _has_return(s: A.Stmt) -> bool:
@@ -644,17 +646,7 @@ def _has_return(s: A.Stmt) -> bool:
 
 def _names_used(node: object) -> set[str]:
     """Every Var name occurring anywhere under node."""
-    out: set[str] = set()
-    stack = [node]
-    while stack:
-        n = stack.pop()
-        if isinstance(n, A.Var):
-            out.add(n.name)
-        if isinstance(n, tuple):
-            stack.extend(n)
-        elif hasattr(n, "__dataclass_fields__"):
-            stack.extend(getattr(n, f) for f in n.__dataclass_fields__ if f not in ("span", "ty"))
-    return out
+    return {n.name for n in _nodes(node) if isinstance(n, A.Var)}
 
 
 def _stem(path: str) -> str:
