@@ -642,6 +642,9 @@ int dcc_world_run(dcc_world *W, uint32_t limit)
     block_job job = {W, NULL, W->prog.run_block, limit};
     int rc = run_blocks(W, &job, 0);
     recount(W);
+    for (int w = 0; w < W->nworkers; w++)
+      if (W->ctx[w].maxsteps > W->steps)
+        W->steps = W->ctx[w].maxsteps;
     return rc;
   }
   while (W->nactive > 0 && (limit == 0 || W->steps < limit)) {

@@ -363,3 +363,13 @@ def test_vec2_positions(tmp_path, compile_program):
     assert list(exe.output("nn.nrrd")) == nn
     assert np.allclose(exe.output("far.nrrd"), far, rtol=1e-6)
     assert np.array_equal(exe.output("pos.nrrd"), pts)
+
+
+def test_independent_strands_report_their_steps(compile_program):
+    """Without supersteps each strand runs to completion; -v reports the most steps
+    any strand took, and a collection still outputs only its stable strands."""
+    exe = compile_program("strand s(int i) {\n  output int v = 0;\n  update { v += 1; if (v > i) stabilize;"
+                          " if (i == 2) die; }\n}\ninitially { s(i) | i in 0..4 };\n", "indep")
+    r = exe.run("-o", "v.nrrd", "-v")
+    assert "done after 5 steps" in r.stderr
+    assert list(exe.output("v.nrrd")) == [1, 2, 4, 5]
