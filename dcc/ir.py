@@ -77,13 +77,16 @@ class Phi:
 class If:
     """`exports` (LowIR) lists temps defined in a branch that are known to have
     been computed on every path that continues after the If (the other branch
-    always exits), so later code may reuse them."""
+    always exits), so later code may reuse them.  `imports` lists temps defined
+    earlier in another If's branch that is known to have run whenever a branch
+    of this one runs (its condition implies it), so the branches may use them."""
 
     cond: Temp
     then: tuple[Stmt, ...]
     other: tuple[Stmt, ...]
     phis: tuple[Phi, ...] = ()
     exports: tuple[Temp, ...] = ()
+    imports: tuple[Temp, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -312,7 +315,8 @@ def _dce(body: Body, live: set[Temp], pure: Callable[[Let], bool]) -> tuple[Body
                 if not then and not other and not phis:
                     continue
                 exports = tuple(t for t in s.exports if t in live)
-                s = replace(s, then=then, other=other, phis=phis, exports=exports)
+                imports = tuple(t for t in s.imports if t in lt or t in lo)
+                s = replace(s, then=then, other=other, phis=phis, exports=exports, imports=imports)
                 live |= lt | lo
             case Loop() | StrandLoop():
                 # loop bodies may read values defined by later iterations' slots only,

@@ -28,7 +28,7 @@ LOW_OPS = {
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
     "vconst", "vsplat", "vmul", "vadd", "vdot", "vload_row",
     "strand_get", "dseq_len", "dseq_get", "aget_dyn", "num_active", "num_stable", "num_strands",
-    "int_extreme",
+    "int_extreme", "nbhd_load", "sepdot", "vlane",
 }
 METHODS = {"update", "stabilize", "global_update"}
 
@@ -59,10 +59,13 @@ def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool, seen: set
 
     for s in body:
         match s:
-            case ir.If(cond=c, then=t, other=o, phis=phis, exports=ex):
+            case ir.If(cond=c, then=t, other=o, phis=phis, exports=ex, imports=im):
                 use(c, "if")
-                _check_body(t, defined, in_method, seen)
-                _check_body(o, defined, in_method, seen)
+                for x in im:
+                    if x not in seen:
+                        raise InternalError(f"imported t{x.id} is not defined before its If")
+                _check_body(t, defined | set(im), in_method, seen)
+                _check_body(o, defined | set(im), in_method, seen)
                 then_defs = _defs(t) | defined
                 other_defs = _defs(o) | defined
                 for p in phis:

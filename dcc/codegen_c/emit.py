@@ -184,6 +184,18 @@ class FuncEmitter:
                 if op == "pack":
                     t = self.declare(d, ctype(d.ty), len(s.args))
                     return [C.Line(f"{t}[{i}] = {self.name(a)};") for i, a in enumerate(s.args)]
+                if op == "nbhd_load":
+                    t = self.declare(d, "dcc_real", d.ty[1])
+                    img, *corner = (self.name(a) for a in s.args)
+                    corner += ["0"] * (3 - len(corner))
+                    ctl = "DCC_CTL_" + str(s.attr("ctl")).upper()
+                    return [C.Line(f"dcc_load_nbhd({img}, {len(s.args) - 1}, {int(s.attr('w'))}, "
+                                   f"{int(s.attr('ncomp'))}, {ctl}, {', '.join(corner)}, {t});")]
+                if op == "sepdot":
+                    t = self.declare(d, "dcc_real", d.ty[1])
+                    nc, ln = int(s.attr("nc")), int(s.attr("len"))
+                    src, w = (self.name(a) for a in s.args)
+                    return [C.Line(f"dcc_sepdot({src}, {w}, {nc}, {ln}, {d.ty[1] // nc}, {t});")]
                 if op in ("eigen2", "eigen3"):
                     n = 2 if op == "eigen2" else 3
                     t = self.declare(d, "dcc_real", n + n * n)
@@ -371,6 +383,8 @@ class FuncEmitter:
                 return f"(dcc_vec{vec_width(n)}){{{', '.join([a[0]] * n)}}}"
             case "vmul" | "vadd":
                 return f"{a[0]} {'*' if op == 'vmul' else '+'} {a[1]}"
+            case "vlane":
+                return f"{a[0]}[{int(s.attr('i'))}]"
             case "vdot":
                 return f"dcc_vdot{s.args[0].ty[1]}({a[0]}, {a[1]})"
             case "vload_row":

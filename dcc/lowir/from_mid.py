@@ -69,18 +69,23 @@ def component_slots(slot: ir.Slot) -> list[ir.Slot]:
 
 
 FN1 = {"sqrt": "rsqrt", "abs": "rabs", "sgn": "rsgn"}
+# neighbourhoods of more values than this (bspln5/c4hexic, vector and tensor images)
+# are arrays with loop-based separable sums; smaller ones (Fig. 2's bspln3) stay
+# unrolled scalar (and short-vector) code
+ARRAY_PROBE_MIN = 64
 
 
 class Lowerer:
     def __init__(self, counter: list[int]):
         self.counter = counter
-        self.taken: dict[ir.Temp, tuple[bool, dict]] = {}
+        self.taken: dict[ir.Temp, tuple[bool, list[dict]]] = {}
         self.free: dict[int, tuple[int, ...]] = {}
         self.memo: dict = {}
         # what separable sums need to use short vectors, keyed by the LV that
         # load_nbhd / kernel_weights returned
         self.nbhd: dict[LV, tuple] = {}
         self.wsrc: dict[LV, tuple] = {}
+        self.nbhd_arr: dict[LV, tuple] = {}     # array neighbourhoods (load_nbhd_array)
 
     # ------------------------------------------------------------ bodies
 
@@ -132,39 +137,66 @@ class Lowerer:
                 raise InternalError(f"low: unexpected statement {s}")
 
     def if_stmt(self, s: ir.If, env: dict, lb: LowBuilder) -> None:
-        """Lower an If.  When one branch always exits, every value the other branch
-        computed dominates the code after the If: its value-numbering entries are
-        merged into the enclosing scope (and exported), so e.g. ∇F(pos) computed
-        inside `if (!inside(pos, F) || |∇F(pos)| == 0) continue;` is reused later.
-        The same holds for a boolean phi φ(true, b) known false (or φ(b, false)
-        known true): the branch that produced b ran."""
+        """Lower an If, sharing values across branches that are known to have run.
+
+        `taken[b] = (truth, tables)`: when boolean b has value `truth`, the
+        hash-cons tables `tables` (of finished branches, never mutated again) hold
+        values computed on every path that got here.  It is recorded for phis
+        φ(b, false) (truth true: the then-branch ran, and b was true) and
+        φ(true, b) (truth false: the other branch ran), and `not` flips it.  So
+        * a branch entered when its condition has that truth imports the tables
+          (`If.imports`): in `a && b && c` the probes of b are reused by c;
+        * when one branch always exits, the values of the other (and what its
+          condition implies) dominate the code after the If and are exported, so
+          ∇F(pos) computed inside `if (!inside(pos, F) || |∇F(pos)| == 0) continue;`
+          is reused later."""
+        cond = env[s.cond].elems[0]
+        known = self.taken.get(cond)
         bt, bo = lb.nested(), lb.nested()
+        imported: list[ir.Temp] = []
+        for branch, truth in ((bt, True), (bo, False)):
+            if known is not None and known[0] == truth:
+                layer = _merge(known[1])
+                branch.table.maps.insert(1, layer)
+                imported += layer.values()
         et, eo = dict(env), dict(env)
         self.body(s.then, et, bt)
         self.body(s.other, eo, bo)
         lphis = []
         for p in s.phis:
             vt, vo = et[p.then], eo[p.other]
+            if p.dst.ty == BOOL and lb.consts.get(vt.elems[0]) is True and lb.consts.get(vo.elems[0]) is False:
+                env[p.dst] = LV((), (cond,))        # φ(true, false) is the condition itself
+                continue
             dsts = tuple(lb.temp(x.ty) for x in vt.elems)
             lphis += [ir.Phi(dd, a, b) for dd, a, b in zip(dsts, vt.elems, vo.elems)]
             env[p.dst] = LV(vt.shape, dsts)
             if p.dst.ty == BOOL:
                 if lb.consts.get(vt.elems[0]) is True:
-                    self.taken[dsts[0]] = (False, bo.table.maps[0])  # finished branch: not mutated again
+                    self.taken[dsts[0]] = (False, self.ran(bo, known, False, vo.elems[0]))
                 elif lb.consts.get(vo.elems[0]) is False:
-                    self.taken[dsts[0]] = (True, bt.table.maps[0])
-        cond = env[s.cond].elems[0]
+                    self.taken[dsts[0]] = (True, self.ran(bt, known, True, vt.elems[0]))
         merged: dict = {}
-        for exits, other_tab, cond_value in ((s.then, bo, False), (s.other, bt, True)):
+        for exits, other, truth in ((s.then, bo, False), (s.other, bt, True)):
             if ir.always_exits(exits):
-                merged.update(other_tab.table.maps[0])
-                known = self.taken.get(cond)
-                if known is not None and known[0] == cond_value:
-                    merged.update(known[1])
+                merged.update(_merge(self.ran(other, known, truth, None)))
         for k, v in merged.items():
             lb.table.maps[0].setdefault(k, v)
         exports = tuple(sorted(set(merged.values()), key=lambda t: t.id))
-        lb.emit(ir.If(cond, bt.body(), bo.body(), tuple(lphis), exports))
+        imports = tuple(sorted(set(imported), key=lambda t: t.id))
+        lb.emit(ir.If(cond, bt.body(), bo.body(), tuple(lphis), exports, imports))
+
+    def ran(self, branch: LowBuilder, known, truth: bool, value: ir.Temp | None) -> list[dict]:
+        """The tables of values computed whenever `branch` ran (entered with the
+        condition == truth): its own, what it imported, and what its result
+        `value` (a boolean that must have been `truth` too) implies."""
+        tables = [branch.table.maps[0]]
+        if known is not None and known[0] == truth:
+            tables += known[1]
+        inner = self.taken.get(value) if value is not None else None
+        if inner is not None and inner[0] == truth:
+            tables += inner[1]
+        return tables
 
     def print_items(self, v: LV, lb: LowBuilder) -> list[ir.Temp]:
         """A tensor prints as [a,b,c] (nested for higher order)."""
@@ -200,6 +232,10 @@ class Lowerer:
                 return args[0]
             case "ein" if s.attr("sep") and args[0] in self.nbhd and args[1] in self.wsrc:
                 return self.sep_sum(args, lb)
+            case "ein" if s.attr("sep") and args[0] in self.nbhd_arr:
+                return self.sep_sum_array(args, lb)
+            case "ein" if s.attr("world"):
+                return self.world_step(s.attr("world"), args[0], args[1], s.dst.ty, lb)
             case "ein":
                 return self.ein(s.attr("ein"), args, lb)
             case "cons" | "seq_cons":
@@ -214,6 +250,12 @@ class Lowerer:
                 comps = component_slots(ir.Slot("state", name, ty))
                 return LV(shape_of(ty), tuple(lb.op(cs.ty, "strand_get", (sc[0],), (("name", cs.name),))
                                               for cs in comps))
+            case "not":
+                t = lb.op(BOOL, "not", (sc[0],))
+                known = self.taken.get(sc[0])
+                if known is not None:
+                    self.taken.setdefault(t, (not known[0], known[1]))
+                return LV((), (t,))
             case "num_active" | "num_stable" | "num_strands":
                 t = lb.temp(INT)       # not hash-consed: the counts change in the global block
                 lb.emit(ir.Let(t, s.op, ()))
@@ -394,6 +436,9 @@ class Lowerer:
                 row.append(i)
             idx.append(row)
         zero = lb.int(0)
+        w = 2 * sup
+        if ncomp * w ** d > ARRAY_PROBE_MIN:
+            return self.load_nbhd_array(im, n, sup, ctl, ncomp, d, shape, lb)
         elems = []
         for c in range(ncomp):
             for lanes in product(range(2 * sup), repeat=d):
@@ -407,11 +452,77 @@ class Lowerer:
             self.nbhd[lv] = (im, idx, sup, d)
         return lv
 
+    def load_nbhd_array(self, im: ir.Temp, n: LV, sup: int, ctl: str, ncomp: int, d: int,
+                        shape: tuple, lb: LowBuilder) -> LV:
+        """A large neighbourhood ((2s)^d voxels of ncomp values, more than
+        ARRAY_PROBE_MIN) is one array, filled by a loop in C: layout [z][y][x][c],
+        as in the image.  Its separable sums are loops too (sep_sum_array); the
+        scalar elements exist only for other uses (and are dead otherwise)."""
+        w = 2 * sup
+        corner = tuple(lb.iadd(n.elems[a], lb.int(1 - sup)) for a in range(d))
+        arr = lb.op(("rarray", ncomp * w ** d), "nbhd_load", (im, *corner),
+                    (("w", w), ("ctl", ctl), ("ncomp", ncomp)))
+        elems = []
+        for c in range(ncomp):
+            for lanes in product(range(w), repeat=d):
+                flat = 0
+                for a in reversed(range(d)):
+                    flat = flat * w + lanes[a]
+                elems.append(lb.op(REAL, "aget", (arr,), (("i", flat * ncomp + c),)))
+        lv = LV(shape + (w,) * d, tuple(elems))
+        self.nbhd_arr[lv] = (arr, ncomp, w, d)
+        return lv
+
+    def sep_sum_array(self, args: list[LV], lb: LowBuilder) -> LV:
+        """Σ_z w_z Σ_y w_y Σ_x w_x V[z][y][x][c] as d array reductions, each over the
+        fastest spatial axis (x, then y, then z), summed left to right like the
+        scalar unrolling; partial arrays are hash-consed, so F, ∇F, ∇⊗∇F ... at one
+        position share the reductions over x (and y) of each derivative order."""
+        cur, nc, w, d = self.nbhd_arr[args[0]]
+        count = nc * w ** d
+        for a in range(d):
+            warr = lb.op(("rarray", w), "pack", args[1 + a].elems)
+            count //= w
+            cur = lb.op(("rarray", count), "sepdot", (cur, warr), (("nc", nc), ("len", w)))
+        return LV(args[0].shape[:-d], tuple(lb.op(REAL, "aget", (cur,), (("i", c),)) for c in range(nc)))
+
+    def world_step(self, attr: tuple, mt: LV, c: LV, ty: TensorTy, lb: LowBuilder) -> LV:
+        """One derivative index of a probe to world space (MidIR _world_step):
+        R[j.., α, i.., i] = Σ_j MT[i, j] C[j, j.., α, i..].  Derivatives commute, so R
+        is symmetric in its unconverted indices j.. and in its converted ones i..;
+        each entry is computed once for sorted index tuples and shared by their
+        permutations (a 4th derivative has 15 distinct entries of 81)."""
+        k, step, na = attr
+        d = mt.shape[0]
+        rest = k - step - 1
+        shape = ty.shape
+        seen: dict[tuple, ir.Temp] = {}
+        out = []
+        for idx in product(*(range(n) for n in shape)):
+            js, alpha, iis = idx[:rest], idx[rest:rest + na], idx[rest + na:]
+            key = (tuple(sorted(js)), alpha, tuple(sorted(iis)))
+            if key not in seen:
+                sj, si = key[0], key[2]
+                acc = None
+                for j in range(d):
+                    val = lb.mul(mt.at((si[-1], j)), c.at((j,) + sj + alpha + si[:-1]))
+                    acc = val if acc is None else lb.add(acc, val)
+                seen[key] = acc
+            out.append(seen[key])
+        return LV(shape, tuple(out))
+
     def kernel_weights(self, s: ir.Let, f: LV, lb: LowBuilder) -> LV:
         kern = KERNELS[self.kernel_of[s.args[0]]]
         axis, order = int(s.attr("axis")), int(s.attr("order"))
         fa = f.elems[axis]
         lanes = lane_polynomials(kern, order)
+        if len(lanes) > 4:
+            # 6 lanes (bspln5, c4hexic): one short-vector Horner evaluation, lane by lane
+            # the arithmetic of the scalar form
+            v = self.vpoly(lanes, fa, lb)
+            lv = LV((len(lanes),), tuple(lb.op(REAL, "vlane", (v,), (("i", i),)) for i in range(len(lanes))))
+            self.wsrc[lv] = (lanes, fa)
+            return lv
         lv = LV((len(lanes),), tuple(self.horner(c, fa, lb) for c in lanes))
         self.wsrc[lv] = (lanes, fa)
         return lv
@@ -502,6 +613,15 @@ class Lowerer:
         if op == "evals":
             return LV((d,), tuple(lb.op(REAL, "aget", (res,), (("i", i),)) for i in range(d)))
         return LV((d, d), tuple(lb.op(REAL, "aget", (res,), (("i", d + i),)) for i in range(d * d)))
+
+
+def _merge(tables: list[dict]) -> dict:
+    """One dict of the entries of several hash-cons tables (the first wins)."""
+    out: dict = {}
+    for t in tables:
+        for k, v in t.items():
+            out.setdefault(k, v)
+    return out
 
 
 def _perm_sign(p: tuple[int, int, int]) -> float:

@@ -227,7 +227,8 @@ class Expander:
         cur = dt
         for step in range(k):
             cur = self.shared(b, memo, TensorTy((d,) * (k - step - 1) + shape + (d,) * (step + 1)),
-                              "ein", (mt, cur), (("ein", _world_step(d, k, step, shape)),))
+                              "ein", (mt, cur), (("ein", _world_step(d, k, step, shape)),
+                                                 ("world", (k, step, len(shape)))))
         return cur
 
 

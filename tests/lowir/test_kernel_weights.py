@@ -11,14 +11,23 @@ from dcc.lowir.from_mid import LV, Lowerer
 from dcc.types import REAL, KernelTy, TensorTy
 from tests.oracles.kernels_np import get_kernel
 
-OPS = {"radd": lambda a, b: a + b, "rmul": lambda a, b: a * b, "rsub": lambda a, b: a - b}
+OPS = {"radd": lambda a, b: a + b, "rmul": lambda a, b: a * b, "rsub": lambda a, b: a - b,
+       "vadd": lambda a, b: a + b, "vmul": lambda a, b: a * b,
+       "vsplat": lambda x, n: np.full(n, x)}
 
 
 def run(stmts, env):
+    """Scalars as floats, short vectors (6-lane kernels) as numpy arrays."""
     for s in stmts:
         assert isinstance(s, ir.Let)
         if s.op == "const":
             env[s.dst] = s.attr("value")
+        elif s.op == "vconst":
+            env[s.dst] = np.array(s.attr("values"))
+        elif s.op == "vsplat":
+            env[s.dst] = np.full(s.dst.ty[1], env[s.args[0]])
+        elif s.op == "vlane":
+            env[s.dst] = float(env[s.args[0]][s.attr("i")])
         else:
             env[s.dst] = OPS[s.op](*(env[x] for x in s.args))
     return env

@@ -208,5 +208,6 @@ double dcc_cpu_time(void);
 
 #include "dcc/kdtree.h"
 #include "dcc/world.h"
+#include "dcc/probe.h"
 
 #endif /* DCC_RUNTIME_H */
