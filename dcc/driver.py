@@ -82,6 +82,8 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     from dcc.parser import parse
     from dcc.typecheck import check
     from dcc.typecheck.ranges import check_int_literals
+    from dcc.ein.terms import clear_intern
+    clear_intern()
     prog = run_phase("parse", timings, parse, text, opts.source)
     typed = run_phase("typecheck", timings, check, prog, src)
     check_int_literals(typed, 64 if opts.long_int else 32)

@@ -46,9 +46,9 @@ MAX_STEPS = 10_000  # rule firings at one node before we call it a rule cycle
 class _Rewriter:
     """Innermost rewriting with a memo from term to normal form."""
 
-    def __init__(self, stats: Counter) -> None:
+    def __init__(self, stats: Counter, memo: dict[Term, Term] | None = None) -> None:
         self.stats = stats
-        self.memo: dict[Term, Term] = {}
+        self.memo: dict[Term, Term] = {} if memo is None else memo
 
     def run(self, t: Term) -> Term:
         done = self.memo.get(t)
@@ -76,10 +76,13 @@ class _Rewriter:
         return None
 
 
-def normalize_term(t: Term, stats: Counter | None = None, max_rounds: int = MAX_ROUNDS) -> Term:
-    """The normal form of a body term (see the module docstring)."""
+def normalize_term(t: Term, stats: Counter | None = None, max_rounds: int = MAX_ROUNDS,
+                   memo: dict[Term, Term] | None = None) -> Term:
+    """The normal form of a body term (see the module docstring).  `memo` (term ->
+    normal form) may be shared by the normalisations of one program: a normal form
+    depends on the term only."""
     stats = Counter() if stats is None else stats
-    rewriter = _Rewriter(stats)
+    rewriter = _Rewriter(stats, memo)
     old_limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old_limit, 20_000))
     try:
@@ -95,9 +98,9 @@ def normalize_term(t: Term, stats: Counter | None = None, max_rounds: int = MAX_
         sys.setrecursionlimit(old_limit)
 
 
-def normalize(ein: Ein, stats: Counter | None = None) -> Ein:
+def normalize(ein: Ein, stats: Counter | None = None, memo: dict[Term, Term] | None = None) -> Ein:
     """ein with its body in normal form; rule hits are added to stats."""
-    body = normalize_term(ein.body, stats)
+    body = normalize_term(ein.body, stats, memo=memo)
     return ein if body is ein.body else replace(ein, body=body)
 
 

@@ -31,13 +31,48 @@ def _coerce(self: Any) -> None:
             object.__setattr__(self, f.name, v)
 
 
+# Interning: every child of a node is replaced, when the node is made, by the one
+# canonical instance of its structure, so children of equal terms are the same
+# objects and __eq__ never descends more than one level.  The table lives for one
+# compilation (clear_intern).
+_INTERN: dict = {}
+_NODE_TYPES: set[type] = set()
+
+
+def clear_intern() -> None:
+    _INTERN.clear()
+
+
+def _canon(v: Any) -> Any:
+    t = type(v)
+    if t in _NODE_TYPES:
+        return _INTERN.setdefault(v, v)
+    if t is tuple and v:
+        out = tuple(_canon(x) for x in v)
+        return out if any(a is not b for a, b in zip(out, v)) else v
+    return v
+
+
+def _interned_post_init(own):
+    def post(self: Any) -> None:
+        own(self)
+        for n in self.__class__._child_names:
+            v = getattr(self, n)
+            c = _canon(v)
+            if c is not v:
+                object.__setattr__(self, n, c)
+    return post
+
+
 def node(cls: type) -> type:
-    """Frozen slotted dataclass with a cached structural hash and a fast __eq__."""
+    """Frozen slotted dataclass with a cached structural hash and a fast __eq__;
+    its children are interned."""
     cls.__annotations__ = {**cls.__annotations__, "_h": "int"}
     cls._h = dataclasses.field(default=-1, init=False, repr=False, compare=False)
-    if "__post_init__" not in cls.__dict__:
-        cls.__post_init__ = _coerce
+    cls.__post_init__ = _interned_post_init(cls.__dict__.get("__post_init__", _coerce))
     cls = dataclasses.dataclass(frozen=True, slots=True)(cls)
+    _NODE_TYPES.add(cls)
+    cls._child_names = tuple(f.name for f in dataclasses.fields(cls) if f.name != "_h")
     names = tuple(f.name for f in dataclasses.fields(cls) if f.name != "_h")
     tag = cls.__name__
 

@@ -32,7 +32,8 @@ def _count_uses(body: ir.Body, counts: Counter) -> None:
 
 
 class Fuser:
-    def __init__(self, func: ir.Func, stats: Counter):
+    def __init__(self, func: ir.Func, stats: Counter, memo: dict):
+        self.memo = memo
         self.uses: Counter = Counter()
         _count_uses(func.body, self.uses)
         self.defs: dict[ir.Temp, tuple[ir.Let, int]] = {}
@@ -72,7 +73,7 @@ class Fuser:
                 self.stats["substitute"] += 1
                 changed = True
                 break
-        e = E.normalize(e)
+        e = E.normalize(e, memo=self.memo)
         for p in e.params:
             if isinstance(p, E.FldParam):
                 raise InternalError("high-normalize: a field argument has no static definition")
@@ -95,9 +96,10 @@ def _has_probe(e: E.Ein) -> bool:
 
 def normalize_module(mod: ir.Module) -> ir.Module:
     stats: Counter = Counter()
+    memo: dict = {}          # normal forms, shared by every EIN of the program
     funcs = []
     for f in mod.funcs:
-        body = Fuser(f, stats).body(f.body, 0)
+        body = Fuser(f, stats, memo).body(f.body, 0)
         funcs.append(ir.Func(f.name, f.params, ir.eliminate_dead_code(body)))
     out = mod.with_funcs(tuple(funcs), "high-normalize", mod.next_temp)
     out.info.update(mod.info)
