@@ -168,6 +168,8 @@ def parse_args(argv: list[str]) -> Options:
     ap.add_argument("--long-int", action="store_true", help="64-bit ints (default: 32-bit)")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
+    ap.add_argument("--stats", action="store_true",
+                    help="print each phase's time and the size of each IR and of the C (stderr)")
     ap.add_argument("--check-ir", action="store_true", help="check the IR after every phase")
     ap.add_argument("--dump-after", metavar="PHASE", choices=PHASES[2:6] + ("all",),
                     help="print the IR after PHASE (or all) to stderr")
@@ -183,7 +185,8 @@ def parse_args(argv: list[str]) -> Options:
     return Options(source=a.source, output=out, check_only=a.check or a.stop_after in ("parse", "typecheck"),
                    print_ir=a.print_ir, ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double,
                    long_int=a.long_int,
-                   use_cache=not a.no_cache, timings=a.timings, check_ir=a.check_ir,
+                   use_cache=not (a.no_cache or a.stats), timings=a.timings or a.stats,
+                   stats=a.stats, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after)
 
 
@@ -211,10 +214,32 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if "ir_text" in res:
         sys.stdout.write(res["ir_text"])
+    if opts.stats:
+        print(ir_stats(res), file=sys.stderr)
     if opts.timings:
         for k, v in timings.items():
             print(f"{k:16s} {v * 1000:8.1f} ms", file=sys.stderr)
     return 0
+
+
+def ir_stats(res: dict) -> str:
+    """Sizes of the IRs a compilation produced: statements, EIN term nodes, C lines."""
+    from dcc import ir
+    from dcc.ein.traverse import walk
+    lines = []
+    for stage in ("high", "mid", "low"):
+        mod = res.get(stage)
+        if mod is None:
+            continue
+        stmts = [s for f in mod.funcs for s in ir.walk(f.body)]
+        lets = [s for s in stmts if isinstance(s, ir.Let)]
+        terms = sum(sum(1 for _ in walk(s.attr("ein").body)) for s in lets if s.op == "ein")
+        biggest = max(((len(list(ir.walk(f.body))), f.name) for f in mod.funcs), default=(0, "-"))
+        lines.append(f"{stage:16s} {len(stmts):7d} statements, {len(lets):7d} lets, {terms:8d} EIN term nodes "
+                     f"(largest function: {biggest[1]}, {biggest[0]} statements)")
+    if "c" in res:
+        lines.append(f"{'c':16s} {res['c'].count(chr(10)):7d} lines")
+    return "\n".join(lines)
 
 
 def _read(path: str) -> str:

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
 
-import numpy as np
 
 Poly = tuple[Fraction, ...]
 
@@ -71,8 +70,10 @@ class Kernel:
             return Fraction(0)
         return poly_eval(self.coeffs(n)[j], Fraction(x))
 
-    def eval(self, x: np.ndarray | float, n: int = 0) -> np.ndarray:
-        """h^(n)(x) in float64, elementwise; zero outside [-s, s)."""
+    def eval(self, x, n: int = 0):
+        """h^(n)(x) in float64, elementwise (numpy, imported here: the compiler itself
+        does not need it); zero outside [-s, s)."""
+        import numpy as np
         x = np.asarray(x, dtype=np.float64)
         s = self.support
         j = np.floor(x).astype(np.int64) + s
@@ -98,8 +99,9 @@ def _derivative(kernel: Kernel, n: int) -> Kernel:
 
 
 @cache
-def _float_table(kernel: Kernel, n: int) -> np.ndarray:
+def _float_table(kernel: Kernel, n: int):
     """Float64 coefficients of h^(n), one row per piece, padded with zeros."""
+    import numpy as np
     pieces = kernel.coeffs(n)
     width = max(len(p) for p in pieces)
     table = np.zeros((len(pieces), width))

@@ -17,6 +17,7 @@ class Options:
     long_int: bool = False           # 64-bit int (default 32-bit)
     use_cache: bool = True
     timings: bool = False
+    stats: bool = False              # print IR sizes (and timings)
     check_ir: bool = False           # run the IR checker after every phase
     dump_after: str | None = None    # phase name or 'all': print that IR to stderr
     stop_after: str | None = None    # phase name: stop there

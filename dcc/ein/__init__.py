@@ -5,12 +5,12 @@ Terms (`terms`), operator templates (`ops`, table `TEMPLATES`), beta reduction
 (`normalize`), the well-formedness checker (`check_ein`), printers (`to_text`,
 `to_unicode`, `to_latex`), the parser of the ASCII form (`parse_ein`,
 `parse_term`) and the numpy evaluator used as the test oracle (`evaluate`,
-`ImageValue`).
+`ImageValue`, in numpy_eval: imported on first use, so compiling a program does
+not import numpy).
 """
 
 from . import ops
 from .check import check_ein
-from .evaluate import ImageValue, evaluate
 from .normalize import (
     normal_form_violations,
     normalize,
@@ -107,3 +107,10 @@ __all__ = [
     "to_text",
     "to_unicode",
 ]
+
+
+def __getattr__(name: str):
+    if name in ("evaluate", "ImageValue"):
+        from . import numpy_eval
+        return getattr(numpy_eval, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
