@@ -33,7 +33,23 @@ def _attrs(s: ir.Let, style: str) -> str:
     return f" [{', '.join(parts)}]" if parts else ""
 
 
-def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str]) -> None:
+def _readable(s: ir.Let, style: str, defs: dict) -> str | None:
+    """Operator notation (dcc.ein.readable) of an EIN over probes of image fields,
+    the fields named after their images; None when it has no probe or no such form."""
+    from dcc.ein.readable import readable
+    from dcc.ein.traverse import walk
+    e: E.Ein = s.attr("ein")
+    if style == "text" or not any(isinstance(t, E.Probe) for t in walk(e.body)):
+        return None
+    names = {}
+    for i, (p, a) in enumerate(zip(e.params, s.args)):
+        d = defs.get(a)
+        if isinstance(p, E.ImgParam) and isinstance(d, ir.GetSlot):
+            names[i] = d.slot.name
+    return readable(e, names, latex=style == "latex")
+
+
+def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str], defs: dict | None = None) -> None:
     match s:
         case ir.Let(dst=d, op="ein"):
             args = ", ".join(map(str, s.args))
@@ -43,6 +59,9 @@ def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str]) -> None:
                 out.append(f"{pad}\\[ {text} \\]")
             else:
                 out.append(f"{pad}    {text}")
+            nice = _readable(s, style, defs or {})
+            if nice is not None:
+                out.append(f"{pad}\\[ t_{{{d.id}}} = {nice} \\]" if style == "latex" else f"{pad}  = {nice}")
         case ir.Let(dst=d):
             args = ", ".join(map(str, s.args))
             out.append(f"{pad}{d} : {d.ty} = {s.op}({args}){_attrs(s, style)}")
@@ -53,23 +72,23 @@ def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str]) -> None:
         case ir.If(cond=c, then=t, other=o, phis=phis):
             out.append(f"{pad}if {c} {{")
             for x in t:
-                _stmt(x, style, pad + "  ", out)
+                _stmt(x, style, pad + "  ", out, defs)
             out.append(f"{pad}}} else {{")
             for x in o:
-                _stmt(x, style, pad + "  ", out)
+                _stmt(x, style, pad + "  ", out, defs)
             out.append(f"{pad}}}")
             for p in phis:
                 out.append(f"{pad}{p.dst} = phi({p.then}, {p.other})")
         case ir.Loop(var=v, lo=lo, hi=hi, body=b):
             out.append(f"{pad}for {v} in {lo}..{hi} {{")
             for x in b:
-                _stmt(x, style, pad + "  ", out)
+                _stmt(x, style, pad + "  ", out, defs)
             out.append(f"{pad}}}")
         case ir.StrandLoop(var=v, source=src, args=a, body=b):
             dom = f"sphere({', '.join(map(str, a))})" if src == "sphere" else src
             out.append(f"{pad}for {v} in {dom} {{")
             for x in b:
-                _stmt(x, style, pad + "  ", out)
+                _stmt(x, style, pad + "  ", out, defs)
             out.append(f"{pad}}}")
         case ir.New(args=a):
             out.append(f"{pad}new({', '.join(map(str, a))})")
@@ -95,8 +114,9 @@ def print_module(mod: ir.Module, style: str = "text") -> str:
             continue
         params = ", ".join(f"{p} : {p.ty}" for p in f.params)
         out.append(f"{f.name}({params}) {{")
+        defs = {s.dst: s for s in ir.walk(f.body) if isinstance(s, ir.Let | ir.GetSlot)}
         for s in f.body:
-            _stmt(s, style, "  ", out)
+            _stmt(s, style, "  ", out, defs)
         out.append("}")
     if style == "latex":
         out.append("\\end{alltt}")

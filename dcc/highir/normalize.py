@@ -23,6 +23,7 @@ from dataclasses import replace
 from dcc import ein as E
 from dcc import ir
 from dcc.diagnostics import InternalError
+from dcc.ein.traverse import map_params
 from dcc.types import FieldTy
 
 
@@ -74,11 +75,34 @@ class Fuser:
                 changed = True
                 break
         e = E.normalize(e, memo=self.memo)
+        e, args = self.merge_params(e, args)
         for p in e.params:
             if isinstance(p, E.FldParam):
                 raise InternalError("high-normalize: a field argument has no static definition")
         attrs = tuple((k, v) for k, v in s.attrs if k != "ein")
         return ir.Let(s.dst, "ein", tuple(args), (("ein", e),) + attrs)
+
+    def merge_params(self, e: E.Ein, args: list[ir.Temp]) -> tuple[E.Ein, list[ir.Temp]]:
+        """One parameter per distinct argument: after substitution the same image (or
+        an equal kernel) is often bound to several parameters, e.g. a in a/|a|.
+        Arguments are equal when they are the same temp or equal argument-free Lets
+        (kernels, constants); the normalized body is then normalized once more, as
+        terms that differed only in their parameter may now cancel or combine."""
+        keys: dict[object, int] = {}
+        ren: dict[int, int] = {}
+        for i, a in enumerate(args):
+            d = self.defs.get(a)
+            key = (d[0].op, d[0].attrs) if d is not None and not d[0].args and d[0].op != "ein" else a
+            key = (key, e.params[i])
+            ren[i] = keys.setdefault(key, len(keys))
+        if len(keys) == len(args):
+            return e, args
+        params, new_args = [None] * len(keys), [None] * len(keys)
+        for i, j in ren.items():
+            params[j], new_args[j] = e.params[i], args[i]
+        body = E.normalize_term(map_params(e.body, lambda p: ren[p]), memo=self.memo)
+        self.stats["merge-params"] += 1
+        return E.Ein(tuple(params), e.index, body), new_args
 
     def substitutable(self, e: E.Ein, i: int, a: ir.Temp, d: tuple[ir.Let, int], depth: int) -> bool:
         p = e.params[i]
