@@ -326,8 +326,10 @@ class FuncEmitter:
             case "iabs":
                 return f"({a[0]} < 0 ? -{a[0]} : {a[0]})"
             case "rclamp":
+                # clamp(lo, hi, x); a NaN x gives lo (the original lets NaN through):
+                # an opacity clamp(0, 1, ...) of an undefined feature step is 0
                 lo, hi, x = a
-                return f"({x} <= {lo} ? {lo} : ({hi} <= {x} ? {hi} : {x}))"
+                return f"({x} > {lo} ? ({x} < {hi} ? {x} : {hi}) : {lo})"
             case "select":
                 return f"{a[0]} ? {a[1]} : {a[2]}"
             case "int2real":

@@ -194,7 +194,8 @@ class _Evaluator:
             case Div(a, b):
                 return ev(a) / ev(b)
             case Clamp(lo, hi, x):
-                return min(max(ev(x), ev(lo)), ev(hi))
+                xv, lv, hv = ev(x), ev(lo), ev(hi)
+                return (xv if xv < hv else hv) if xv > lv else lv    # NaN -> lo
             case Add(ts):
                 return sum((ev(e) for e in ts), np.float64(0.0))
             case Prod(ts):

@@ -26,7 +26,7 @@ from collections import Counter
 from dataclasses import dataclass
 from fractions import Fraction
 
-from .terms import Add, C, Const, Conv, Div, Ein, Neg, Op1, PowInt, Probe, Prod, Sub, Sum, Term, V
+from .terms import Add, Const, Conv, Div, Ein, Neg, Op1, PowInt, Probe, Prod, Sub, Sum, Term, V
 
 
 class Unreadable(Exception):
@@ -330,7 +330,7 @@ class Style:
                 base = f"|{self.factor(Factor(x.kind, x.parts, ()))}|"
                 n = e * 2
                 return base if n == 1 else f"{base}^{{{n}}}"
-            base = f"({self.factor(d)})" if e != 1 or True else self.factor(d)
+            base = f"({self.factor(d)})"
         else:
             base = "(" + self.terms(list(k[1])) + ")"
         if e == 1:
@@ -341,7 +341,7 @@ class Style:
         return f"{base}^{{{e}}}" if self.latex else f"{base}^{e}"
 
     def product(self, atoms: list[tuple], tens: str) -> str:
-        sep = " " if self.latex else " "
+        sep = " "
         parts = sorted(self.atom(k, e) for k, e in atoms)
         if tens:
             parts.append(tens)

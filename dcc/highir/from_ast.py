@@ -242,6 +242,9 @@ class Translator:
             return t
         if op in ("evals", "evecs"):
             return b.let(e.ty, op, tuple(args))
+        if op == "normalize" and not isinstance(args[0].ty, FieldTy) and args[0].ty.shape:
+            # normalize(v) = v/|v|, and the zero vector for v = 0 (the original: NaN)
+            return b.let(e.ty, "normalize", tuple(args))
         if op == "seq_index":
             if isinstance(e.args[1], A.IntLit) and e.args[0].ty.n is not None:
                 return b.let(e.ty, "seq_index", tuple(args))

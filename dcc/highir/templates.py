@@ -154,25 +154,27 @@ def lerp5(sh: Shape) -> E.Ein:
 
 
 def inverse(d: int) -> E.Ein:
-    """2×2: (tr(A)·I − A)/det A; 3×3 (Cayley–Hamilton): [½(tr²A − tr A²)·I − tr A·A + A²]/det A."""
-    A_ = lambda i, j: E.Tensor(0, (i, j))
+    """adj(A)/det A with the adjugate from cofactors: 2×2 adj_ij = ε_im ε_jn A_nm,
+    3×3 adj_ij = ½ ε_imn ε_jpq A_pm A_qn, det by cofactor expansion along row 0.
+    (The original's forms, (tr A·I − A)/det and Cayley–Hamilton, cancel badly when
+    the eigenvalues differ widely in size: near a singular Hessian they lose every
+    digit of the large block.)"""
+    A_ = lambda i, j: E.Tensor(0, (i, j))  # noqa: E731
     i, j = E.V(0), E.V(1)
-    half = E.Const(Fraction(1, 2))
-    tr = E.Sum(((2, 0, d - 1),), A_(E.V(2), E.V(2)))
     if d == 2:
+        m, n = E.V(2), E.V(3)
+        adj = E.Sum(((2, 0, 1), (3, 0, 1)), E.Prod((E.Eps2(i, m), E.Eps2(j, n), A_(n, m))))
         det = E.Sub(E.Prod((A_(E.C(0), E.C(0)), A_(E.C(1), E.C(1)))),
                     E.Prod((A_(E.C(0), E.C(1)), A_(E.C(1), E.C(0)))))
-        num = E.Sub(E.Prod((tr, E.Delta(i, j))), A_(i, j))
-        return E.Ein((E.TenParam((2, 2)),), (2, 2), E.Div(num, det))
-    tr_sq = E.Sum(((3, 0, 2), (4, 0, 2)), E.Prod((A_(E.V(3), E.V(4)), A_(E.V(4), E.V(3)))))
-    a2 = E.Sum(((5, 0, 2),), E.Prod((A_(i, E.V(5)), A_(E.V(5), j))))
+        return E.Ein((E.TenParam((2, 2)),), (2, 2), E.Div(adj, det))
+    m, n, p, q = (E.V(k) for k in (2, 3, 4, 5))
+    adj = E.Prod((E.Const(Fraction(1, 2)),
+                  E.Sum(((2, 0, 2), (3, 0, 2), (4, 0, 2), (5, 0, 2)),
+                        E.Prod((E.Epsilon(i, m, n), E.Epsilon(j, p, q), A_(p, m), A_(q, n))))))
     det = E.Sum(((6, 0, 2), (7, 0, 2), (8, 0, 2)),
                 E.Prod((E.Epsilon(E.V(6), E.V(7), E.V(8)), A_(E.C(0), E.V(6)),
                         A_(E.C(1), E.V(7)), A_(E.C(2), E.V(8)))))
-    tr2 = E.Sum(((9, 0, 2),), A_(E.V(9), E.V(9)))
-    num = E.Add((E.Prod((half, E.Sub(E.PowInt(tr, 2), tr_sq), E.Delta(i, j))),
-                 E.Neg(E.Prod((tr2, A_(i, j)))), a2))
-    return E.Ein((E.TenParam((3, 3)),), (3, 3), E.Div(num, det))
+    return E.Ein((E.TenParam((3, 3)),), (3, 3), E.Div(adj, det))
 
 
 # ---------------------------------------------------------------- inside

@@ -262,6 +262,17 @@ class Lowerer:
                 return LV((), (t,))
             case "evals" | "evecs":
                 return self.eigen(s.op, args[0], lb)
+            case "normalize":
+                v = args[0]
+                ss = None
+                for x in v.elems:
+                    sq = lb.mul(x, x)
+                    ss = sq if ss is None else lb.add(ss, sq)
+                n = lb.op(REAL, "rsqrt", (ss,))
+                zero = lb.real(0.0)
+                is0 = lb.op(BOOL, "req", (ss, zero))
+                return LV(v.shape, tuple(lb.op(REAL, "select", (is0, zero, lb.op(REAL, "rdiv", (x, n))))
+                                         for x in v.elems))
             case "fn1":
                 fn = s.attr("fn")
                 return LV((), (lb.op(REAL, FN1.get(fn, "rfn"), (sc[0],), () if fn in FN1 else (("fn", fn),)),))

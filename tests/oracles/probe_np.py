@@ -105,14 +105,15 @@ def _contract(vals: np.ndarray, weights: list[np.ndarray], counts: tuple[int, ..
 
 def _index_derivative(vals: np.ndarray, weights: list[np.ndarray], d: int, order: int) -> np.ndarray:
     """Index-space derivative tensor (N, *comp, d, ..., d) of the given order."""
-    parts = {}
+    by_counts: dict[tuple[int, ...], np.ndarray] = {}   # keyed by derivatives per axis only
+    entries = []
     for multi in itertools.product(range(d), repeat=order):
         hits = Counter(multi)
         counts = tuple(hits.get(a, 0) for a in range(d))
-        if counts not in parts:
-            parts[counts] = _contract(vals, weights, counts)
-        parts[multi] = parts[counts]
-    stacked = np.stack([parts[m] for m in itertools.product(range(d), repeat=order)], axis=-1)
+        if counts not in by_counts:
+            by_counts[counts] = _contract(vals, weights, counts)
+        entries.append(by_counts[counts])
+    stacked = np.stack(entries, axis=-1)
     return stacked.reshape(*stacked.shape[:-1], *([d] * order))
 
 
