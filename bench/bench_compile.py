@@ -5,7 +5,7 @@ the program cache), with the runtime's object files already built (they are
 built once per machine and compiler flags; their build time is printed first).
 The table gives the wall time of the whole command, the front and middle end
 (parse .. c, Python), the C compiler (build), and the size of the LowIR and of the
-generated C.  Programs whose name contains "appB" or that read 64-bit positions
+generated C.  Programs whose name contains "appB" or "particles_" (the particle systems)
 are built with --double, as they are run.
 
     python3 bench/bench_compile.py [--repeat 1] [programs ...]
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DOUBLE = ("appB",)
+DOUBLE = ("appB", "particles_")
 
 
 def compile_once(src: Path, td: Path) -> tuple[float, dict[str, float], int, int]:

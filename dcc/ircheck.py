@@ -28,7 +28,7 @@ LOW_OPS = {
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
     "vconst", "vsplat", "vmul", "vadd", "vdot", "vload_row",
     "strand_get", "dseq_len", "dseq_get", "aget_dyn", "num_active", "num_stable", "num_strands",
-    "int_extreme", "nbhd_load", "sepdot", "vlane",
+    "int_extreme", "nbhd_load", "sepdot", "vlane", "call",
 }
 METHODS = {"update", "stabilize", "global_update"}
 

@@ -67,6 +67,8 @@ def ctype(ty: object) -> str:
             return "const dcc_image *"
         case ("rarray", _):
             return "dcc_real"
+        case ("barray", _):
+            return "bool"
         case ("vec", n):
             return f"dcc_vec{vec_width(n)}"
     raise InternalError(f"c: no C type for {ty}")
@@ -196,6 +198,10 @@ class FuncEmitter:
                     nc, ln = int(s.attr("nc")), int(s.attr("len"))
                     src, w = (self.name(a) for a in s.args)
                     return [C.Line(f"dcc_sepdot({src}, {w}, {nc}, {ln}, {d.ty[1] // nc}, {t});")]
+                if op == "call":
+                    t = self.declare(d, ctype(d.ty), d.ty[1])
+                    args = "".join(f", {self.name(a)}" for a in s.args)
+                    return [C.Line(f"{func_cname(str(s.attr('func')))}(G, X{args}, {t});")]
                 if op in ("eigen2", "eigen3"):
                     n = 2 if op == "eigen2" else 3
                     t = self.declare(d, "dcc_real", n + n * n)
@@ -435,7 +441,19 @@ def _signatures(mod: ir.Module) -> dict[str, tuple[str, str]]:
         if f.name in ("strand_init", "strand_new"):
             sigs[f.name] = ("plain", f"static void dcc_{f.name}(const dcc_globals_t *G, dcc_strand_t *self, "
                                      f"dcc_ctx *X{_params(f)})")
+        elif f.name.startswith("fn:"):
+            # an outlined user function (dcc.highir.from_ast.plan_outlining); kept out
+            # of line so that each of its call sites costs the C compiler a call only
+            out = ctype(f.body[-1].values[0].ty) if f.body and isinstance(f.body[-1], ir.Return) else "dcc_real"
+            sigs[f.name] = ("grid", f"static __attribute__((noinline)) void {func_cname(f.name)}"
+                                    f"(const dcc_globals_t *restrict G, dcc_ctx *X{_params(f)}, "
+                                    f"{out} *restrict out)")
     return sigs
+
+
+def func_cname(name: str) -> str:
+    """C name of the outlined user function `fn:<name>`."""
+    return "dcc_fn_" + _cname(name.removeprefix("fn:"))
 
 
 PRELUDE = [

@@ -9,7 +9,11 @@ Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
 * fields are values: a field-valued global is rematerialized (its definition
   translated again) wherever it is used, so every field temp is defined in
   the body that probes it and normalization can substitute it statically;
-* user functions are inlined (locals renamed per call site);
+* user functions are inlined (locals renamed per call site), except those that
+  probe fields and would be instantiated more than once in the strand methods
+  (Appendix B calls fStep at six places): these are outlined, translated once
+  into a module function `fn:<name>` (params, a body ending in `Return`) that
+  the methods `call` (see `plan_outlining`);
 * `&&`, `||` and `e1 if c else e2` are `If`s with phis (short-circuit);
 * every probe records the `inside` facts that hold where it is evaluated
   (attrs `facts`: (position temp id, image name, support)), so the middle end
@@ -18,6 +22,7 @@ Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,11 +36,14 @@ from dcc.types import (
     INT,
     REAL,
     STRING,
+    BoolTy,
     FieldTy,
     ImageTy,
+    IntTy,
     KernelTy,
     SeqTy,
     StrandTy,
+    TensorTy,
     Type,
 )
 
@@ -58,10 +66,11 @@ class Ctx:
     func_depth: int = 0
     block: str = ""                         # 'global' in the global update block
     sphere_depth: int = 0                   # sphere() loops around this code
+    outline: bool = False                   # calls of outlined functions are calls here
 
     def child(self, facts: frozenset[Fact] = frozenset()) -> Ctx:
         return Ctx(dict(self.env), dict(self.cache), self.facts | facts, self.func_depth, self.block,
-                   self.sphere_depth)
+                   self.sphere_depth, self.outline)
 
 
 @dataclass
@@ -75,6 +84,8 @@ class Translator:
     state: dict[str, ir.Slot] = field(default_factory=dict)
     bool_defs: dict[ir.Temp, tuple] = field(default_factory=dict)
     local_names: dict[str, int] = field(default_factory=dict)
+    outlined: set[str] = field(default_factory=set)         # functions called, not inlined
+    outlined_funcs: dict[str, ir.Func] = field(default_factory=dict)
 
     # ------------------------------------------------------------ helpers
 
@@ -290,9 +301,14 @@ class Translator:
         if ctx.func_depth > 64:
             raise unsupported(e.span, "recursion")
         args = [self.expr(a, b, ctx) for a in e.args]
+        if ctx.outline and e.name in self.outlined:
+            name = "fn:" + e.name
+            if name not in self.outlined_funcs:
+                self.outlined_funcs[name] = self.outlined_func(fd, e.ty, ctx.func_depth + 1)
+            return b.let(e.ty, "call", tuple(args), (("func", name),))
         # the callee sees only globals, but shares the caller's slot cache (its locals
         # are slots of their own, so nothing of the caller's can be shadowed)
-        fctx = Ctx(self.global_env(), ctx.cache, ctx.facts, ctx.func_depth + 1)
+        fctx = Ctx(self.global_env(), ctx.cache, ctx.facts, ctx.func_depth + 1, outline=ctx.outline)
         for p, a in zip(fd.params, args):
             fctx.env[p.name] = a
         ret_ty = e.ty
@@ -301,6 +317,64 @@ class Translator:
         else:
             v = self.expr(fd.body, b, fctx)
         return v
+
+    def outlined_func(self, fd: A.FuncDecl, ret_ty: Type, depth: int) -> ir.Func:
+        """fd translated once, on its own: it sees the globals and its parameters
+        (no slot values or inside-facts of a caller)."""
+        b = ir.Builder(self.counter)
+        fctx = Ctx(self.global_env(), {}, frozenset(), depth, outline=True)
+        params = tuple(b.temp(p.ty) for p in fd.params)
+        for p, t in zip(fd.params, params):
+            fctx.env[p.name] = t
+        if isinstance(fd.body, A.Block):
+            v = self.func_block(fd.body, ret_ty, b, fctx)
+        else:
+            v = self.expr(fd.body, b, fctx)
+        b.emit(ir.Return((v,)))
+        return ir.Func("fn:" + fd.name, params, b.body())
+
+    def plan_outlining(self, strand: A.StrandDecl) -> None:
+        """Choose the functions to outline: those that probe a field (directly or
+        through the functions they call), whose parameters and result are values
+        (no fields, images, strings or dynamic sequences), and that inlining would
+        instantiate at two or more places of the strand methods.  Callers are
+        decided before callees, so a function called only from an outlined one
+        is inlined into it once.  Functions that probe nothing are always inlined
+        (their copies cost little and share everything with their caller), and
+        every function is inlined outside update and stabilize."""
+        calls = {n: Counter(c.name for c in _nodes(fd.body) if isinstance(c, A.FuncCall))
+                 for n, fd in self.funcs.items()}
+        in_methods = Counter(c.name for m in strand.methods if m.name in ("update", "stabilize")
+                             for c in _nodes(m.body) if isinstance(c, A.FuncCall))
+        probes: dict[str, bool] = {}
+
+        def probing(n: str) -> bool:
+            if n not in probes:
+                probes[n] = False
+                probes[n] = any(isinstance(x, A.Probe) for x in _nodes(self.funcs[n].body)) \
+                    or any(probing(c) for c in calls[n])
+            return probes[n]
+        order: list[str] = []
+        seen: set[str] = set()
+
+        def visit(n: str) -> None:          # post-order: callees first
+            if n in seen:
+                return
+            seen.add(n)
+            for c in sorted(calls[n]):
+                visit(c)
+            order.append(n)
+        for n in sorted(self.funcs):
+            visit(n)
+        count: Counter = Counter(in_methods)
+        for n in reversed(order):           # callers first
+            fd = self.funcs[n]
+            if count[n] >= 2 and probing(n) and all(_value_type(p.ty) for p in fd.params) \
+                    and _value_type(fd.ty):
+                self.outlined.add(n)
+            inst = 1 if n in self.outlined else count[n]
+            for c, k in calls[n].items():
+                count[c] += k * inst
 
     def func_block(self, body: A.Block, ty: Type, b: ir.Builder, ctx: Ctx) -> ir.Temp:
         stmts = list(body.stmts)
@@ -538,12 +612,14 @@ class Translator:
         funcs.append(self.strand_init(strand, init))
         if "NewStrands" in p.props:
             funcs.append(self.strand_new(strand))
+        self.plan_outlining(strand)
         for m in ("update", "stabilize"):
             funcs.append(self.method(strand, m))
         for gb in (d for d in p.decls if isinstance(d, A.GlobalBlock)):
             if gb.kind != "update":
                 raise unsupported(gb.span, f"a global {gb.kind} block")
             funcs.append(self.global_block(gb))
+        funcs += [self.outlined_funcs[n] for n in sorted(self.outlined_funcs)]
         states = tuple(ir.StateInfo(self.state[sd.name], sd.output) for sd in strand.state)
         extra = tuple(ir.StateInfo(s, False) for n, s in self.state.items()
                       if n not in {sd.name for sd in strand.state})
@@ -613,7 +689,7 @@ class Translator:
             return ir.Func(name, (), ())
         env = self.global_env()
         env.update(self.state)
-        self.stmt(m.body, b, Ctx(env, {}))
+        self.stmt(m.body, b, Ctx(env, {}, outline=True))
         return ir.Func(name, (), b.body())
 
 
@@ -632,6 +708,17 @@ def _nodes(node: object):
 def _assigned(node: object) -> set[str]:
     """Names assigned anywhere under an AST statement."""
     return {n.name for n in _nodes(node) if isinstance(n, A.Assign)}
+
+
+def _value_type(ty: Type | None) -> bool:
+    """Types an outlined function passes and returns: reals, tensors, ints, bools
+    and fixed sequences of them."""
+    match ty:
+        case TensorTy() | BoolTy() | IntTy():
+            return True
+        case SeqTy(elem=e, n=n):
+            return n is not None and _value_type(e)
+    return False
 
 
 def _has_return(s: A.Stmt) -> bool:

@@ -262,6 +262,14 @@ class Lowerer:
                 return LV((), (t,))
             case "evals" | "evecs":
                 return self.eigen(s.op, args[0], lb)
+            case "call":
+                # an outlined user function: its C function writes the result's
+                # components to an array; equal calls (same arguments) are one call
+                shape, sty = shape_of(ty), scalar_of(ty)
+                n = math.prod(shape) if shape else 1
+                kind = {BOOL: "barray", INT: "iarray"}.get(sty, "rarray")
+                res = lb.op((kind, n), "call", tuple(t for a in args for t in a.elems), s.attrs)
+                return LV(shape, tuple(lb.op(sty, "aget", (res,), (("i", i),)) for i in range(n)))
             case "normalize":
                 v = args[0]
                 ss = None
