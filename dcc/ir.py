@@ -24,6 +24,9 @@ class Temp:
     id: int
     ty: object
 
+    def __hash__(self) -> int:          # ids are unique within a module: cheap keys
+        return self.id
+
     def __str__(self) -> str:
         return f"t{self.id}"
 

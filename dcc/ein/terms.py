@@ -22,15 +22,6 @@ from typing import Any, TypeAlias
 OP1_FUNCS = ("exp", "sqrt", "cos", "acos", "sin", "asin", "tan", "atan", "abs", "sgn")
 
 
-def _coerce(self: Any) -> None:
-    """Turn list-valued fields (and lists inside them) into tuples."""
-    for f in dataclasses.fields(self):
-        v = getattr(self, f.name)
-        if isinstance(v, list):
-            v = tuple(tuple(x) if isinstance(x, list) else x for x in v)
-            object.__setattr__(self, f.name, v)
-
-
 # Interning: every child of a node is replaced, when the node is made, by the one
 # canonical instance of its structure, so children of equal terms are the same
 # objects and __eq__ never descends more than one level.  The table lives for one
@@ -54,11 +45,14 @@ def _canon(v: Any) -> Any:
 
 
 def _interned_post_init(own):
+    """__post_init__: the class's own check (if any), then list fields become
+    tuples and children are interned, in one pass over the fields."""
     def post(self: Any) -> None:
-        own(self)
+        if own is not None:
+            own(self)
         for n in self.__class__._child_names:
             v = getattr(self, n)
-            c = _canon(v)
+            c = _canon(tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v)
             if c is not v:
                 object.__setattr__(self, n, c)
     return post
@@ -69,7 +63,7 @@ def node(cls: type) -> type:
     its children are interned."""
     cls.__annotations__ = {**cls.__annotations__, "_h": "int"}
     cls._h = dataclasses.field(default=-1, init=False, repr=False, compare=False)
-    cls.__post_init__ = _interned_post_init(cls.__dict__.get("__post_init__", _coerce))
+    cls.__post_init__ = _interned_post_init(cls.__dict__.get("__post_init__"))
     cls = dataclasses.dataclass(frozen=True, slots=True)(cls)
     _NODE_TYPES.add(cls)
     cls._child_names = tuple(f.name for f in dataclasses.fields(cls) if f.name != "_h")

@@ -39,17 +39,16 @@ from .terms import (
 
 def children(t: Term) -> tuple[Term, ...]:
     """The direct sub-terms of t."""
-    match t:
-        case Lift(e) | Apply(_, e) | Probe(e, _) | Sum(_, e) | Neg(e) | Op1(_, e) | PowInt(e, _):
-            return (e,)
-        case Sub(a, b) | Div(a, b):
-            return (a, b)
-        case Clamp(lo, hi, x):
-            return (lo, hi, x)
-        case Add(ts) | Prod(ts):
-            return ts
-        case _:
-            return ()
+    f = _CHILDREN.get(t.__class__)
+    return f(t) if f is not None else ()
+
+
+_CHILDREN: dict[type, Callable[[Term], tuple[Term, ...]]] = {
+    Lift: lambda t: (t.e,), Apply: lambda t: (t.e,), Probe: lambda t: (t.e,),
+    Sum: lambda t: (t.e,), Neg: lambda t: (t.e,), Op1: lambda t: (t.e,), PowInt: lambda t: (t.e,),
+    Sub: lambda t: (t.a, t.b), Div: lambda t: (t.a, t.b), Clamp: lambda t: (t.lo, t.hi, t.x),
+    Add: lambda t: t.terms, Prod: lambda t: t.terms,
+}
 
 
 def with_children(t: Term, kids: tuple[Term, ...]) -> Term:
@@ -95,9 +94,14 @@ def map_children(t: Term, fn: Callable[[Term], Term]) -> Term:
 
 def walk(t: Term) -> Iterator[Term]:
     """All sub-terms of t, pre-order, t first."""
-    yield t
-    for k in children(t):
-        yield from walk(k)
+    stack = [t]
+    get = _CHILDREN.get
+    while stack:
+        x = stack.pop()
+        yield x
+        f = get(x.__class__)
+        if f is not None:
+            stack.extend(reversed(f(x)))
 
 
 # ---- indices -------------------------------------------------------------------

@@ -77,8 +77,10 @@ class LowBuilder:
             return folded
         key_args = tuple(sorted(args, key=lambda t: t.id)) if op in COMMUTATIVE and len(args) == 2 else args
         key = (op, key_args, attrs)
-        if key in self.table:
-            return self.table[key]
+        for m in self.table.maps:
+            hit = m.get(key)
+            if hit is not None:
+                return hit
         t = self.temp(ty)
         self.stmts.append(ir.Let(t, op, tuple(args), tuple(attrs)))
         self.table[key] = t

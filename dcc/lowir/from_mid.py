@@ -353,7 +353,12 @@ class Lowerer:
         fv = self.free.get(id(t))
         if fv is None:
             fv = self.free[id(t)] = tuple(sorted(free_vars(t)))
-        key = (id(t), tuple(env[v] for v in fv))
+        if not fv:
+            key = id(t)
+        elif len(fv) == 1:
+            key = (id(t), env[fv[0]])
+        else:
+            key = (id(t), *[env[v] for v in fv])
         hit = self.memo.get(key)
         if hit is None:
             hit = self.memo[key] = self.term_value(t, env, args, lb)
@@ -365,10 +370,20 @@ class Lowerer:
 
         rec = lambda x: self.term(x, env, args, lb)
         match t:
-            case E.Const(value=v):
-                return lb.real(float(v))
+            case E.Prod(terms=ts):
+                acc = rec(ts[0])
+                for x in ts[1:]:
+                    acc = lb.mul(acc, rec(x))
+                return acc
+            case E.Add(terms=ts):
+                acc = rec(ts[0])
+                for x in ts[1:]:
+                    acc = lb.add(acc, rec(x))
+                return acc
             case E.Tensor(p=p, alpha=alpha):
                 return args[p].at(tuple(ix(i) for i in alpha))
+            case E.Const(value=v):
+                return lb.real(float(v))
             case E.Delta(i=i, j=j):
                 return lb.real(1.0 if ix(i) == ix(j) else 0.0)
             case E.Epsilon(i=i, j=j, k=k):
@@ -384,16 +399,6 @@ class Lowerer:
                     val = self.term(body, env2, args, lb)
                     acc = val if acc is None else lb.add(acc, val)
                 return acc if acc is not None else lb.real(0.0)
-            case E.Add(terms=ts):
-                acc = rec(ts[0])
-                for x in ts[1:]:
-                    acc = lb.add(acc, rec(x))
-                return acc
-            case E.Prod(terms=ts):
-                acc = rec(ts[0])
-                for x in ts[1:]:
-                    acc = lb.mul(acc, rec(x))
-                return acc
             case E.Neg(e=x):
                 v = rec(x)
                 return lb.real(0.0) if lb.is_const(v, 0.0) else lb.op(REAL, "rneg", (v,))
