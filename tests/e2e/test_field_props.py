@@ -878,3 +878,45 @@ def test_each_operator_and_the_papers_fields_match_numpy(volumes, group):
     exprs = [(e, (continuity(e, CATALOGUE_KERNELS) or 0) >= 1) for e in CATALOGUE[group]]
     check_case(Case(CATALOGUE_KERNELS, exprs, xs), volumes, min_kept=len(xs),
                ein_points=1 if group == "paper" else EIN_POINTS, require_ein=True)
+
+
+FD_H = 2e-5       # world units; the voxel spacing is about 0.1
+
+
+@pytest.mark.parametrize("group", list(CATALOGUE))
+def test_each_operators_derivative_matches_central_differences(volumes, group):
+    """The compiled ∇E / ∇⊗E of every catalogue expression against central
+    differences of the same program's compiled E at x ± h e_k.  h = 2e-5: the
+    truncation error h²/6 |E'''| is 7e-11 |E'''| (the mode field's |E'''| reaches a
+    few thousand), the rounding error ε|E|/h is 1e-11 |E|; the tolerance is 1e-7 of
+    the values' scale (measured errors <= 1e-9 of it)."""
+    rng = np.random.default_rng(100 + len(group))
+    base = rng.uniform(-COORD, COORD, size=(3, 3))
+    offs = np.concatenate([np.zeros((1, 3)), FD_H * np.eye(3), -FD_H * np.eye(3)])
+    xs = (base[:, None, :] + offs[None]).reshape(-1, 3)
+    exprs = [(e, (continuity(e, CATALOGUE_KERNELS) or 0) >= 1) for e in CATALOGUE[group]]
+    case = Case(CATALOGUE_KERNELS, exprs, xs)
+    src = case.source()
+    work = Path(tempfile.mkdtemp(prefix="fpfd", dir=volumes["simg"][0].parent))
+    if src not in _compiled:
+        (work / "p.diderot").write_text(src)
+        r = dcc(work / "p.diderot", "-o", work / "p", "--check-ir", "--double")
+        assert r.returncode == 0, r.stderr
+        _compiled[src] = (work / "p.diderot", work / "p")
+    exe = Compiled(_compiled[src][1], work)
+    dpoints.write_points(xs, work / "xs.nrrd", encoding="raw")
+    args = [a for n in sorted(case.fields()) for a in (f"-{LEAVES[n][0]}", volumes[LEAVES[n][0]][0])]
+    exe.run(*args, "-xs", "xs.nrrd")
+    checked = 0
+    for i, (e, deriv) in enumerate(exprs):
+        if not deriv:
+            continue
+        v = exe.output(f"v{i}.nrrd").astype(np.float64).reshape((3, 7) + e.shape)
+        d = exe.output(f"d{i}.nrrd").astype(np.float64).reshape((3,) + (7,) + e.shape + (3,))[:, 0]
+        fd = np.stack([(v[:, 1 + k] - v[:, 4 + k]) / (2 * FD_H) for k in range(3)], axis=-1)
+        scale = max(1.0, float(np.abs(v).max()), float(np.abs(d).max()))
+        err = float(np.abs(d - fd).max())
+        assert err <= 1e-7 * scale, (f"∇E{i} of {show(e)} differs from central differences by {err:.3g} "
+                                     f"(scale {scale:.3g})")
+        checked += 1
+    assert checked >= 1
