@@ -7,7 +7,9 @@ their own branch; `Exit` appears only in strand methods.  Per stage:
 * high-normalize: no EIN keeps a field parameter, every probe is
   `Probe(Conv(...), x)` (dcc.ein.normal_form_violations);
 * mid: no EIN contains a probe, field or convolution;
-* low: every Let is a scalar op the C emitter knows, every value scalar.
+* low: every Let is a scalar op the C emitter knows, every value scalar; real
+  arithmetic never mixes dcc_real (REAL) and double (WREAL) values, the two
+  meet only through r2w / w2r, and a slot keeps one type in the whole module.
 
 A failure is an InternalError naming the phase (a compiler bug).
 """
@@ -18,7 +20,8 @@ from dcc import ein as E
 from dcc import ir
 from dcc.diagnostics import InternalError
 from dcc.ein.traverse import walk as walk_term
-from dcc.types import FieldTy
+from dcc.lowir.wide import WREAL
+from dcc.types import REAL, FieldTy
 
 LOW_OPS = {
     "const", "radd", "rsub", "rmul", "rdiv", "rneg", "rsqrt", "rabs", "rsgn", "rfn", "rfn2",
@@ -28,19 +31,38 @@ LOW_OPS = {
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
     "vconst", "vsplat", "vmul", "vadd", "vdot", "vload_row",
     "strand_get", "dseq_len", "dseq_get", "aget_dyn", "num_active", "num_stable", "num_strands",
-    "int_extreme", "nbhd_load", "sepdot", "vlane", "call",
+    "int_extreme", "nbhd_load", "sepdot", "vlane", "call", "r2w", "w2r", "awiden",
 }
+# real arithmetic: the result and every real argument have one real type
+REAL_ARITH = {"radd", "rsub", "rmul", "rdiv", "rneg", "rsqrt", "rabs", "rsgn", "rfn", "rfn2",
+              "rmin", "rmax", "rclamp"}
+CONVERT = {"r2w": (REAL, WREAL), "w2r": (WREAL, REAL)}
 METHODS = {"update", "stabilize", "global_update"}
 
 
 def check_module(mod: ir.Module, phase: str) -> None:
+    slot_types: dict[tuple[str, str], object] = {}
     for f in mod.funcs:
         try:
             _check_body(f.body, set(f.params), f.name in METHODS, set(f.params))
             for s in ir.walk(f.body):
                 _check_stage(s, phase)
+                if phase == "low" and isinstance(s, ir.GetSlot | ir.SetSlot):
+                    _check_slot(s, slot_types)
         except InternalError as e:
             raise InternalError(f"IR check after {phase} failed in {f.name}: {e}") from None
+
+
+def _check_slot(s: ir.GetSlot | ir.SetSlot, slot_types: dict) -> None:
+    """A LowIR component slot has one type everywhere, and so do the values read from
+    or written to it (a state variable kept in double is read and written in double)."""
+    key = (s.slot.kind, s.slot.name)
+    ty = slot_types.setdefault(key, s.slot.ty)
+    if ty != s.slot.ty:
+        raise InternalError(f"slot {s.slot} used with types {ty} and {s.slot.ty}")
+    val = s.dst if isinstance(s, ir.GetSlot) else s.value
+    if WREAL in (val.ty, s.slot.ty) and val.ty != s.slot.ty:
+        raise InternalError(f"t{val.id} : {val.ty} read from or written to {s.slot} : {s.slot.ty}")
 
 
 def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool, seen: set[ir.Temp]) -> None:
@@ -114,6 +136,10 @@ def _check_stage(s: ir.Stmt, phase: str) -> None:
     if phase == "low":
         if s.op not in LOW_OPS:
             raise InternalError(f"op '{s.op}' is not a LowIR op")
+        if s.op in REAL_ARITH and any(a.ty in (REAL, WREAL) and a.ty != s.dst.ty for a in s.args):
+            raise InternalError(f"t{s.dst.id} = {s.op} mixes real types {[str(a.ty) for a in s.args]} -> {s.dst.ty}")
+        if s.op in CONVERT and (s.args[0].ty, s.dst.ty) != CONVERT[s.op]:
+            raise InternalError(f"t{s.dst.id} = {s.op} of a {s.args[0].ty} to a {s.dst.ty}")
         return
     if s.op != "ein":
         return

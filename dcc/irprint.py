@@ -49,11 +49,18 @@ def _readable(s: ir.Let, style: str, defs: dict) -> str | None:
     return readable(e, names, latex=style == "latex")
 
 
+def _ty(ty: object) -> str:
+    """A type as text; LowIR's own types (wreal, rarray of n, vec of n) as `wreal`, `rarray[n]`."""
+    if isinstance(ty, tuple):
+        return ty[0] + "".join(f"[{x}]" for x in ty[1:])
+    return str(ty)
+
+
 def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str], defs: dict | None = None) -> None:
     match s:
         case ir.Let(dst=d, op="ein"):
             args = ", ".join(map(str, s.args))
-            out.append(f"{pad}{d} : {d.ty} = ein({args}){_attrs(s, style)}")
+            out.append(f"{pad}{d} : {_ty(d.ty)} = ein({args}){_attrs(s, style)}")
             text = _ein_text(s.attr("ein"), style)
             if style == "latex":
                 out.append(f"{pad}\\[ {text} \\]")
@@ -64,9 +71,9 @@ def _stmt(s: ir.Stmt, style: str, pad: str, out: list[str], defs: dict | None = 
                 out.append(f"{pad}\\[ t_{{{d.id}}} = {nice} \\]" if style == "latex" else f"{pad}  = {nice}")
         case ir.Let(dst=d):
             args = ", ".join(map(str, s.args))
-            out.append(f"{pad}{d} : {d.ty} = {s.op}({args}){_attrs(s, style)}")
+            out.append(f"{pad}{d} : {_ty(d.ty)} = {s.op}({args}){_attrs(s, style)}")
         case ir.GetSlot(dst=d, slot=sl):
-            out.append(f"{pad}{d} : {d.ty} = {sl}")
+            out.append(f"{pad}{d} : {_ty(d.ty)} = {sl}")
         case ir.SetSlot(slot=sl, value=v):
             out.append(f"{pad}{sl} := {v}")
         case ir.If(cond=c, then=t, other=o, phis=phis):

@@ -22,6 +22,7 @@ from dcc import ir
 from dcc.codegen_c import cast as C
 from dcc.diagnostics import InternalError
 from dcc.lowir.from_mid import scalar_of, shape_of
+from dcc.lowir.wide import WREAL
 from dcc.types import (
     BOOL,
     INT,
@@ -67,10 +68,16 @@ def ctype(ty: object) -> str:
             return "const dcc_image *"
         case ("rarray", _):
             return "dcc_real"
+        case ("warray", _):
+            return "double"
         case ("barray", _):
             return "bool"
         case ("vec", n):
             return f"dcc_vec{vec_width(n)}"
+        case ("wvec", n):
+            return f"dcc_wvec{vec_width(n)}"
+        case ("wreal",):
+            return "double"
     raise InternalError(f"c: no C type for {ty}")
 
 
@@ -95,6 +102,7 @@ def _vdot(n: int) -> str:
 VECTOR_PRELUDE = [
     "/* short vectors (GCC vector extension) for kernel weights and voxel rows */",
     *(f"typedef dcc_real dcc_vec{w} __attribute__((vector_size({w} * sizeof(dcc_real))));" for w in (2, 4, 8)),
+    *(f"typedef double dcc_wvec{w} __attribute__((vector_size({w} * sizeof(double))));" for w in (2, 4, 8)),
     *(_vdot(n) for n in (2, 4, 6)),
     *(f"static inline dcc_vec{w} dcc_vload{w}(const dcc_real *p)\n{{\n"
       f"    dcc_vec{w} v;\n    __builtin_memcpy(&v, p, sizeof v);\n    return v;\n}}" for w in (2, 4)),
@@ -102,13 +110,13 @@ VECTOR_PRELUDE = [
 ]
 
 
-def real_lit(v: float) -> str:
+def real_lit(v: float, cty: str = "dcc_real") -> str:
     if math.isnan(v):
-        return "((dcc_real)NAN)"
+        return f"(({cty})NAN)"
     if math.isinf(v):
-        return "((dcc_real)INFINITY)" if v > 0 else "(-(dcc_real)INFINITY)"
+        return f"(({cty})INFINITY)" if v > 0 else f"(-({cty})INFINITY)"
     text = repr(float(v))
-    return f"((dcc_real){text})"
+    return f"(({cty}){text})"
 
 
 def c_string(s: str) -> str:
@@ -162,7 +170,7 @@ class FuncEmitter:
             self.decls[name] = f"{ctype_} {name}[{n}];"
         elif ctype_.endswith("*"):
             self.decls[name] = f"{ctype_}{name} = NULL;"
-        elif ctype_.startswith("dcc_vec"):
+        elif ctype_.startswith(("dcc_vec", "dcc_wvec")):
             self.decls[name] = f"{ctype_} {name} = {{0}};"
         else:
             self.decls[name] = f"{ctype_} {name} = 0;"
@@ -194,10 +202,14 @@ class FuncEmitter:
                     return [C.Line(f"dcc_load_nbhd({img}, {len(s.args) - 1}, {int(s.attr('w'))}, "
                                    f"{int(s.attr('ncomp'))}, {ctl}, {', '.join(corner)}, {t});")]
                 if op == "sepdot":
-                    t = self.declare(d, "dcc_real", d.ty[1])
+                    t = self.declare(d, ctype(d.ty), d.ty[1])
                     nc, ln = int(s.attr("nc")), int(s.attr("len"))
                     src, w = (self.name(a) for a in s.args)
-                    return [C.Line(f"dcc_sepdot({src}, {w}, {nc}, {ln}, {d.ty[1] // nc}, {t});")]
+                    fn = "dcc_sepdot_wide" if d.ty[0] == "warray" else "dcc_sepdot"
+                    return [C.Line(f"{fn}({src}, {w}, {nc}, {ln}, {d.ty[1] // nc}, {t});")]
+                if op == "awiden":
+                    t = self.declare(d, "double", d.ty[1])
+                    return [C.Line(f"for (int k = 0; k < {d.ty[1]}; k++) {t}[k] = (double){self.name(s.args[0])}[k];")]
                 if op == "call":
                     t = self.declare(d, ctype(d.ty), d.ty[1])
                     args = "".join(f", {self.name(a)}" for a in s.args)
@@ -312,19 +324,21 @@ class FuncEmitter:
                     return str(int(v))
                 if s.dst.ty == STRING:
                     return c_string(str(v))
-                return real_lit(float(v))
+                return real_lit(float(v), ctype(s.dst.ty))
             case "rneg" | "ineg":
                 return f"-{a[0]}"
             case "not":
                 return f"!{a[0]}"
-            case "rsqrt" | "rabs":
-                return f"DCC_MATH({MATH1[op]})({a[0]})"
+            case "rsqrt" | "rabs" | "rfn" | "rfn2":
+                # wide reals call the double libm functions, dcc_real ones the build's
+                fn = MATH1[op] if op in MATH1 else str(s.attr("fn"))
+                return f"{fn if s.dst.ty == WREAL else f'DCC_MATH({fn})'}({', '.join(a)})"
             case "rsgn":
-                return f"(dcc_real)(({a[0]} > 0) - ({a[0]} < 0))"
-            case "rfn":
-                return f"DCC_MATH({s.attr('fn')})({a[0]})"
-            case "rfn2":
-                return f"DCC_MATH({s.attr('fn')})({a[0]}, {a[1]})"
+                return f"({ctype(s.dst.ty)})(({a[0]} > 0) - ({a[0]} < 0))"
+            case "r2w":
+                return f"(double){a[0]}"
+            case "w2r":
+                return f"(dcc_real){a[0]}"
             case "rmin" | "imin":
                 return f"({a[0]} < {a[1]} ? {a[0]} : {a[1]})"
             case "rmax" | "imax":
@@ -384,11 +398,11 @@ class FuncEmitter:
             case "int_extreme":
                 return "DCC_INT_MIN" if s.attr("which") == "min" else "DCC_INT_MAX"
             case "vconst":
-                vals = ", ".join(real_lit(v) for v in s.attr("values"))
-                return f"(dcc_vec{vec_width(s.dst.ty[1])}){{{vals}}}"
+                lane = "double" if s.dst.ty[0] == "wvec" else "dcc_real"
+                vals = ", ".join(real_lit(v, lane) for v in s.attr("values"))
+                return f"({ctype(s.dst.ty)}){{{vals}}}"
             case "vsplat":
-                n = s.dst.ty[1]
-                return f"(dcc_vec{vec_width(n)}){{{', '.join([a[0]] * n)}}}"
+                return f"({ctype(s.dst.ty)}){{{', '.join([a[0]] * s.dst.ty[1])}}}"
             case "vmul" | "vadd":
                 return f"{a[0]} {'*' if op == 'vmul' else '+'} {a[1]}"
             case "vlane":
@@ -419,6 +433,13 @@ def _decl(ty: object, name: str) -> str:
             return f"dcc_seq {name};\n    const char *{name}_path;"
         return f"const dcc_seq *{name};"
     return f"{ctype(scalar_of(ty))} {name}{f'[{n}]' if n else ''};"
+
+
+def wide_state(mod: ir.Module) -> set[str]:
+    """State variables stored in double (dcc.lowir.widen_state): their LowIR
+    component slots have the wide real type."""
+    return {s.slot.name.partition("#")[0] for f in mod.funcs for s in ir.walk(f.body)
+            if isinstance(s, ir.GetSlot | ir.SetSlot) and s.slot.kind == "state" and s.slot.ty == WREAL}
 
 
 def _params(f: ir.Func) -> str:
@@ -461,6 +482,24 @@ PRELUDE = [
     "#include <stddef.h>", "#include <stdlib.h>", "#include <string.h>", "",
     "#ifdef DCC_DOUBLE", "#define DCC_MATH(fn) fn", "#else", "#define DCC_MATH(fn) fn##f", "#endif",
     *VECTOR_PRELUDE,
+    "/* dcc_sepdot (dcc/probe.h) in double, for probes that feed wide formulas */",
+    "static __attribute__((noinline, unused)) void dcc_sepdot_wide(const double *restrict in, "
+    "const double *restrict w, int nc, int len,",
+    "                                   int outer, double *restrict out)",
+    "{",
+    "    for (int o = 0; o < outer; o++) {",
+    "        const double *p = in + (size_t)o * (size_t)len * (size_t)nc;",
+    "        for (int c = 0; c < nc; c++) {",
+    "            double acc = w[0] * p[c];",
+    "            for (int i = 1; i < len; i++) {",
+    "                double t = w[i] * p[(size_t)i * (size_t)nc + (size_t)c];",
+    "                acc = acc + t;",
+    "            }",
+    "            out[(size_t)o * (size_t)nc + (size_t)c] = acc;",
+    "        }",
+    "    }",
+    "}",
+    "",
     "/* floor to int; NaN and far-out positions map to an index no probe accepts */",
     "static inline dcc_int dcc_ifloor(dcc_real x)",
     "{",
@@ -484,8 +523,10 @@ def emit_module(mod: ir.Module, source_name: str) -> str:
     parts.append("} dcc_globals_t;")
     parts.append("")
     parts.append("typedef struct {")
+    wide = wide_state(mod)
     for st in mod.state:
-        parts.append("    " + _decl(st.slot.ty, "sv_" + _cname(st.slot.name)))
+        decl = _decl(st.slot.ty, "sv_" + _cname(st.slot.name))
+        parts.append("    " + (decl.replace("dcc_real ", "double ", 1) if st.slot.name in wide else decl))
     parts.append("} dcc_strand_t;")
     parts.append("")
     sigs = _signatures(mod)

@@ -169,6 +169,19 @@ def mobius(shape: Sequence[int] = MOBIUS_SHAPE, spacing: float = MOBIUS_SPACING,
     return sample(lambda p: mobius_field(p, **params), shape, spacing)
 
 
+def mobius_flow(shape: Sequence[int] = MOBIUS_SHAPE, spacing: float = MOBIUS_SPACING) -> Volume:
+    """A 3-vector flow on the Möbius grid for the Sec. 5.4 vortex renderers:
+    V = (0.3 fx - fy, fx + 0.3 fy, fz) from the central differences g = (fx, fy, fz)
+    of the Möbius field's float64 samples (a rotated, slightly expanding gradient:
+    swirls around the band with vortex cores where V is parallel to its Jacobian's
+    real eigenvector)."""
+    m = mobius(shape, spacing)
+    f = mobius_field(grid_positions(shape, m.directions, m.origin))
+    g = np.gradient(f, spacing)
+    flow = np.stack([0.3 * g[0] - g[1], g[0] + 0.3 * g[1], g[2]], -1)
+    return Volume(np.ascontiguousarray(flow, np.float32), m.directions, m.origin)
+
+
 # ------------------------------------------------------------ analytic volumes
 
 

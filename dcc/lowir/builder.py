@@ -7,7 +7,10 @@ commutative operations are keyed with sorted arguments (exact in IEEE
 arithmetic).  Algebraic identities that EIN produces structurally are folded:
 x·1 = x, x + 0 = x, x·0 = 0 (EIN zeros come from δ and ε), −(−x) = x; integer
 operations on constants are folded exactly.  Real arithmetic on constants is
-not folded, so float results match what C computes at run time.
+not folded, so float results match what C computes at run time.  Reals are
+dcc_real (REAL) or, in the formulas dcc.lowir.wide picks, double (WREAL); an
+arithmetic op's arguments and result have one real type, and the conversions
+r2w / w2r are explicit (w2r of a constant is the dcc_real constant: exact).
 """
 
 from __future__ import annotations
@@ -91,7 +94,7 @@ class LowBuilder:
         match op, args:
             case "rmul", (a, b):
                 if self.is_const(a, 0.0) or self.is_const(b, 0.0):
-                    return self.real(0.0)
+                    return self.const(a.ty, 0.0)
                 if self.is_const(a, 1.0):
                     return b
                 if self.is_const(b, 1.0):
@@ -118,6 +121,8 @@ class LowBuilder:
                 return self.const(BOOL, False)
             case "int2real", (a,) if a in c:
                 return self.real(float(c[a]))
+            case "w2r", (a,) if type(c.get(a)) is float:
+                return self.real(c[a])
         return None
 
     # convenience

@@ -24,6 +24,7 @@ from dcc.diagnostics import InternalError
 from dcc.ein.traverse import free_vars
 from dcc.kernels import KERNELS
 from dcc.lowir.builder import LowBuilder
+from dcc.lowir.wide import WREAL, wide_formula, wide_probes
 from dcc.types import BOOL, INT, REAL, STRING, ImageTy, KernelTy, SeqTy, TensorTy
 
 
@@ -86,6 +87,9 @@ class Lowerer:
         self.nbhd: dict[LV, tuple] = {}
         self.wsrc: dict[LV, tuple] = {}
         self.nbhd_arr: dict[LV, tuple] = {}     # array neighbourhoods (load_nbhd_array)
+        self.rty: object = REAL                 # the real type EIN terms are unrolled in
+        self.wide_of: dict[ir.Temp, ir.Temp] = {}   # w2r(w) -> w: wide consumers use w itself
+        self.wide_lets: set[ir.Temp] = set()    # MidIR probe pieces lowered wide (wide_probes)
 
     # ------------------------------------------------------------ bodies
 
@@ -230,6 +234,10 @@ class Lowerer:
                 return LV((), (lb.const(scalar_of(ty), s.attr("value")),))
             case "copy":
                 return args[0]
+            case "ein" if s.attr("sep") and s.dst in self.wide_lets:
+                if args[0] in self.nbhd_arr:
+                    return self.sep_sum_array(args, lb, wide=True)
+                return self.ein(s.attr("ein"), args, lb, WREAL)
             case "ein" if s.attr("sep") and args[0] in self.nbhd and args[1] in self.wsrc:
                 return self.sep_sum(args, lb)
             case "ein" if s.attr("sep") and args[0] in self.nbhd_arr:
@@ -237,7 +245,8 @@ class Lowerer:
             case "ein" if s.attr("world"):
                 return self.world_step(s.attr("world"), args[0], args[1], s.dst.ty, lb)
             case "ein":
-                return self.ein(s.attr("ein"), args, lb)
+                e = s.attr("ein")
+                return self.ein(e, args, lb, WREAL if wide_formula(e) else REAL)
             case "cons" | "seq_cons":
                 shape = (len(args),) + args[0].shape
                 return LV(shape, tuple(t for a in args for t in a.elems))
@@ -339,13 +348,44 @@ class Lowerer:
 
     # ------------------------------------------------------------ EIN
 
-    def ein(self, e: E.Ein, args: list[LV], lb: LowBuilder) -> LV:
+    def ein(self, e: E.Ein, args: list[LV], lb: LowBuilder, rty: object = REAL) -> LV:
+        """Unroll e over its index space in the real type rty (dcc.lowir.wide):
+        for WREAL, arguments are converted once (r2w, hash-consed) and each
+        result component is rounded to dcc_real once (w2r)."""
         out = []
         self.memo, self.free = {}, {}   # keyed by id(): the terms of e stay alive meanwhile
-        for idx in product(*(range(n) for n in e.index)):
-            env = dict(enumerate(idx))
-            out.append(self.term(e.body, env, args, lb))
+        self.rty = rty
+        try:
+            for idx in product(*(range(n) for n in e.index)):
+                env = dict(enumerate(idx))
+                v = self.term(e.body, env, args, lb)
+                out.append(v if rty == REAL else self.narrow(v, lb))
+        finally:
+            self.rty = REAL
         return LV(tuple(e.index), tuple(out))
+
+    def narrow(self, w: ir.Temp, lb: LowBuilder) -> ir.Temp:
+        """w rounded to dcc_real, for dcc_real consumers; wide ones use w (self.arg)."""
+        t = lb.op(REAL, "w2r", (w,))
+        if t != w:
+            self.wide_of[t] = w
+        return t
+
+    def rconst(self, v: float, lb: LowBuilder) -> ir.Temp:
+        return lb.const(self.rty, float(v))
+
+    def arg(self, t: ir.Temp, lb: LowBuilder) -> ir.Temp:
+        """An argument component in the unrolling's real type.  A constant becomes
+        the wide literal of the same source value (not the widened float)."""
+        if self.rty == REAL or t.ty != REAL:
+            return t
+        w = self.wide_of.get(t)
+        if w is not None:
+            return w
+        c = lb.consts.get(t)
+        if type(c) is float:
+            return lb.const(WREAL, c)
+        return lb.op(WREAL, "r2w", (t,))
 
     def term(self, t: E.Term, env: dict[int, int], args: list[LV], lb: LowBuilder) -> ir.Temp:
         """Scalar value of term t at the index values env (memoized on t and the
@@ -369,66 +409,68 @@ class Lowerer:
             return env[i.i] if isinstance(i, E.V) else i.k
 
         rec = lambda x: self.term(x, env, args, lb)
+        ty = self.rty
         match t:
             case E.Prod(terms=ts):
                 acc = rec(ts[0])
                 for x in ts[1:]:
-                    acc = lb.mul(acc, rec(x))
+                    acc = lb.op(ty, "rmul", (acc, rec(x)))
                 return acc
             case E.Add(terms=ts):
                 acc = rec(ts[0])
                 for x in ts[1:]:
-                    acc = lb.add(acc, rec(x))
+                    acc = lb.op(ty, "radd", (acc, rec(x)))
                 return acc
             case E.Tensor(p=p, alpha=alpha):
-                return args[p].at(tuple(ix(i) for i in alpha))
+                return self.arg(args[p].at(tuple(ix(i) for i in alpha)), lb)
             case E.Const(value=v):
-                return lb.real(float(v))
+                return self.rconst(v, lb)
             case E.Delta(i=i, j=j):
-                return lb.real(1.0 if ix(i) == ix(j) else 0.0)
+                return self.rconst(1.0 if ix(i) == ix(j) else 0.0, lb)
             case E.Epsilon(i=i, j=j, k=k):
-                return lb.real(_perm_sign((ix(i), ix(j), ix(k))))
+                return self.rconst(_perm_sign((ix(i), ix(j), ix(k))), lb)
             case E.Eps2(i=i, j=j):
                 a, b = ix(i), ix(j)
-                return lb.real(0.0 if a == b else (1.0 if (a, b) == (0, 1) else -1.0))
+                return self.rconst(0.0 if a == b else (1.0 if (a, b) == (0, 1) else -1.0), lb)
             case E.Sum(binds=binds, e=body):
                 acc = None
                 for vals in product(*(range(lo, hi + 1) for _, lo, hi in binds)):
                     env2 = dict(env)
                     env2.update({v: x for (v, _, _), x in zip(binds, vals)})
                     val = self.term(body, env2, args, lb)
-                    acc = val if acc is None else lb.add(acc, val)
-                return acc if acc is not None else lb.real(0.0)
+                    acc = val if acc is None else lb.op(ty, "radd", (acc, val))
+                return acc if acc is not None else self.rconst(0.0, lb)
             case E.Neg(e=x):
                 v = rec(x)
-                return lb.real(0.0) if lb.is_const(v, 0.0) else lb.op(REAL, "rneg", (v,))
+                return self.rconst(0.0, lb) if lb.is_const(v, 0.0) else lb.op(ty, "rneg", (v,))
             case E.Sub(a=a, b=b):
-                return lb.sub(rec(a), rec(b))
+                return lb.op(ty, "rsub", (rec(a), rec(b)))
             case E.Div(a=a, b=b):
-                return lb.op(REAL, "rdiv", (rec(a), rec(b)))
+                return lb.op(ty, "rdiv", (rec(a), rec(b)))
             case E.Op1(fn=fn, e=x):
                 v = rec(x)
-                return lb.op(REAL, FN1.get(fn, "rfn"), (v,), () if fn in FN1 else (("fn", fn),))
+                return lb.op(ty, FN1.get(fn, "rfn"), (v,), () if fn in FN1 else (("fn", fn),))
             case E.PowInt(e=x, n=n):
                 return self.pow_int(rec(x), n, lb)
             case E.Clamp(lo=lo, hi=hi, x=x):
-                return lb.op(REAL, "rclamp", (rec(lo), rec(hi), rec(x)))
+                return lb.op(ty, "rclamp", (rec(lo), rec(hi), rec(x)))
             case _:
                 raise InternalError(f"low: EIN term {type(t).__name__} survived to LowIR")
 
     def pow_int(self, x: ir.Temp, n: int, lb: LowBuilder) -> ir.Temp:
         """x^n by repeated squaring; x^-n = 1/x^n."""
+        ty = self.rty
         if n == 0:
-            return lb.real(1.0)
+            return self.rconst(1.0, lb)
         if n < 0:
-            return lb.op(REAL, "rdiv", (lb.real(1.0), self.pow_int(x, -n, lb)))
+            return lb.op(ty, "rdiv", (self.rconst(1.0, lb), self.pow_int(x, -n, lb)))
         result, base = None, x
         while n:
             if n & 1:
-                result = base if result is None else lb.mul(result, base)
+                result = base if result is None else lb.op(ty, "rmul", (result, base))
             n >>= 1
             if n:
-                base = lb.mul(base, base)
+                base = lb.op(ty, "rmul", (base, base))
         return result
 
     # ------------------------------------------------------------ probes
@@ -497,18 +539,25 @@ class Lowerer:
         self.nbhd_arr[lv] = (arr, ncomp, w, d)
         return lv
 
-    def sep_sum_array(self, args: list[LV], lb: LowBuilder) -> LV:
+    def sep_sum_array(self, args: list[LV], lb: LowBuilder, wide: bool = False) -> LV:
         """Σ_z w_z Σ_y w_y Σ_x w_x V[z][y][x][c] as d array reductions, each over the
         fastest spatial axis (x, then y, then z), summed left to right like the
         scalar unrolling; partial arrays are hash-consed, so F, ∇F, ∇⊗∇F ... at one
         position share the reductions over x (and y) of each derivative order."""
         cur, nc, w, d = self.nbhd_arr[args[0]]
         count = nc * w ** d
-        for a in range(d):
-            warr = lb.op(("rarray", w), "pack", args[1 + a].elems)
-            count //= w
-            cur = lb.op(("rarray", count), "sepdot", (cur, warr), (("nc", nc), ("len", w)))
-        return LV(args[0].shape[:-d], tuple(lb.op(REAL, "aget", (cur,), (("i", c),)) for c in range(nc)))
+        kind, self.rty = ("warray", WREAL) if wide else ("rarray", REAL)
+        try:
+            if wide:
+                cur = lb.op((kind, count), "awiden", (cur,))
+            for a in range(d):
+                warr = lb.op((kind, w), "pack", tuple(self.arg(t, lb) for t in args[1 + a].elems))
+                count //= w
+                cur = lb.op((kind, count), "sepdot", (cur, warr), (("nc", nc), ("len", w)))
+        finally:
+            self.rty = REAL
+        res = tuple(lb.op(WREAL if wide else REAL, "aget", (cur,), (("i", c),)) for c in range(nc))
+        return LV(args[0].shape[:-d], tuple(self.narrow(t, lb) for t in res) if wide else res)
 
     def world_step(self, attr: tuple, mt: LV, c: LV, ty: TensorTy, lb: LowBuilder) -> LV:
         """One derivative index of a probe to world space (MidIR _world_step):
@@ -540,6 +589,22 @@ class Lowerer:
         axis, order = int(s.attr("axis")), int(s.attr("order"))
         fa = f.elems[axis]
         lanes = lane_polynomials(kern, order)
+        if s.dst in self.wide_lets:
+            # weights of a probe that feeds a wide formula (dcc.lowir.wide.wide_probes):
+            # the same Horner evaluations in double
+            self.rty = WREAL
+            try:
+                fw = self.arg(fa, lb)
+                if len(lanes) > 4:
+                    v = self.vpoly(lanes, fw, lb)
+                    ws = tuple(lb.op(WREAL, "vlane", (v,), (("i", i),)) for i in range(len(lanes)))
+                else:
+                    ws = tuple(self.horner(c, fw, lb) for c in lanes)
+            finally:
+                self.rty = REAL
+            lv = LV((len(lanes),), tuple(self.narrow(t, lb) for t in ws))
+            self.wsrc[lv] = (lanes, fa)
+            return lv
         if len(lanes) > 4:
             # 6 lanes (bspln5, c4hexic): one short-vector Horner evaluation, lane by lane
             # the arithmetic of the scalar form
@@ -587,7 +652,7 @@ class Lowerer:
         n = len(lanes)
         deg = max(len(c) for c in lanes)
         padded = [list(c) + [Fraction(0)] * (deg - len(c)) for c in lanes]
-        ty = ("vec", n)
+        ty = ("vec", n) if x.ty == REAL else ("wvec", n)
 
         def coef(k: int) -> ir.Temp:
             return lb.op(ty, "vconst", (), (("values", tuple(float(c[k]) for c in padded)),))
@@ -600,11 +665,12 @@ class Lowerer:
     def horner(self, coeffs: list[Fraction], x: ir.Temp, lb: LowBuilder) -> ir.Temp:
         while len(coeffs) > 1 and coeffs[-1] == 0:
             coeffs = coeffs[:-1]
-        acc = lb.real(float(coeffs[-1]))
+        ty = self.rty
+        acc = self.rconst(float(coeffs[-1]), lb)
         for c in reversed(coeffs[:-1]):
-            acc = lb.mul(acc, x)
+            acc = lb.op(ty, "rmul", (acc, x))
             if c != 0:
-                acc = lb.add(acc, lb.real(float(c)))
+                acc = lb.op(ty, "radd", (acc, self.rconst(float(c), lb)))
         return acc
 
     def inside_idx(self, img: LV, xi: LV, s: int, lb: LowBuilder) -> ir.Temp:
@@ -686,6 +752,7 @@ def lower(mod: ir.Module) -> ir.Module:
             if isinstance(s, ir.Let) and s.op == "kernel":
                 lw.kernel_of[s.dst] = s.attr("name")
         lb = LowBuilder(counter)
+        lw.wide_lets = wide_probes(f.body)
         env: dict = {}
         params = []
         for p in f.params:

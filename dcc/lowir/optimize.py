@@ -1,4 +1,5 @@
-"""LowIR clean-up (phase `low-opt`): dead-code elimination.
+"""LowIR clean-up (phase `low-opt`): dead-code elimination, accumulated state in
+double (dcc.lowir.widen_state).
 
 Value numbering already happened while LowIR was built (dcc.lowir.builder);
 here every Let, GetSlot and phi whose value no statement needs is removed,
@@ -11,6 +12,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from dcc import ir
+from dcc.lowir.widen_state import widen_state
 
 
 def drop_unread_locals(body: ir.Body) -> ir.Body:
@@ -44,7 +46,7 @@ def drop_dead_state(mod: ir.Module) -> ir.Module:
 
 
 def optimize(mod: ir.Module) -> ir.Module:
-    mod = drop_dead_state(mod)
+    mod = widen_state(drop_dead_state(mod))
     funcs = tuple(ir.Func(f.name, f.params, ir.eliminate_dead_code(drop_unread_locals(f.body)))
                   for f in mod.funcs)
     return mod.with_funcs(funcs, "low", mod.next_temp)
