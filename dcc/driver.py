@@ -60,13 +60,19 @@ def after(opts: Options, phase: str, mod):
 
 
 def compile_program(opts: Options, timings: dict[str, float] | None = None) -> dict:
-    """Run the phases opts asks for; returns what they produced (keyed by phase)."""
-    timings = {} if timings is None else timings
+    """Run the phases opts asks for; returns what they produced (keyed by phase).
+    Runs on a thread with a deep stack (dcc.deepstack): deeply nested expressions
+    recurse deeply in every phase."""
+    from dcc.deepstack import call_deep
+    return call_deep(_compile_program, opts, {} if timings is None else timings)
+
+
+def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     text = Path(opts.source).read_text(encoding="utf-8")
     src = Source(opts.source, text)
     res: dict = {"source": src}
-    quick = (_quick_key(text, opts) if opts.output and opts.use_cache and not (opts.emit_c or opts.check_ir)
-             else None)
+    quick = (_quick_key(text, opts) if opts.output and opts.use_cache
+             and not (opts.emit_c or opts.check_ir or opts.library) else None)
     if quick is not None and _install_cached(quick, Path(opts.output)):
         res["cached"] = True
         return res
@@ -90,6 +96,10 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
     res["typed"] = typed
     if opts.check_only:
         return res
+    if opts.json and not opts.library:
+        from dcc.libdriver import json_text
+        res["json"] = json_text(opts, res)
+        return res
     high = after(opts, "high", run_phase("high", timings, translate, typed))
     high = after(opts, "high-normalize", run_phase("high-normalize", timings, normalize_module, high))
     res["high"] = high
@@ -107,6 +117,9 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
         stage = {"high": high, "mid": mid, "low": low}[opts.ir_stage]
         res["ir_text"] = irprint.print_module(stage, opts.print_ir)
         return res
+    if opts.library:
+        from dcc.libdriver import finish_library
+        return finish_library(opts, res, low, timings, run_phase)
     c_text = run_phase("c", timings, emit_module, low, Path(opts.source).name)
     res["c"] = c_text
     if opts.emit_c:
@@ -174,20 +187,30 @@ def parse_args(argv: list[str]) -> Options:
     ap.add_argument("--dump-after", metavar="PHASE", choices=PHASES[2:6] + ("all",),
                     help="print the IR after PHASE (or all) to stderr")
     ap.add_argument("--stop-after", metavar="PHASE", choices=PHASES[:7], help="stop after PHASE")
+    ap.add_argument("--library", action="store_true",
+                    help="build a library: -o DIR/prog writes DIR/prog.h, DIR/libprog.so and DIR/prog.json")
+    ap.add_argument("--namespace", metavar="NAME", help="prefix of the library's C names (default: the file stem)")
+    ap.add_argument("--json", action="store_true", help="print the program's JSON description (inputs, outputs)")
     a = ap.parse_args(argv)
+    if a.namespace is not None:
+        from dcc.interface import namespace_error
+        why = namespace_error(a.namespace)
+        if why:
+            ap.exit(1, f"dcc: error: {why}\n")
     out = a.output
     if out is None and not (a.check or a.print_ir):
         out = str(Path(a.source).with_suffix(""))
         if out == a.source:
             out += ".exe"
-    if a.check or a.print_ir or a.stop_after:
+    if a.check or a.print_ir or a.stop_after or (a.json and not a.library):
         out = None
     return Options(source=a.source, output=out, check_only=a.check or a.stop_after in ("parse", "typecheck"),
                    print_ir=a.print_ir, ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double,
                    long_int=a.long_int,
                    use_cache=not (a.no_cache or a.stats), timings=a.timings or a.stats,
                    stats=a.stats, check_ir=a.check_ir,
-                   dump_after=a.dump_after, stop_after=a.stop_after)
+                   dump_after=a.dump_after, stop_after=a.stop_after,
+                   library=a.library, namespace=a.namespace, json=a.json)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -214,6 +237,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if "ir_text" in res:
         sys.stdout.write(res["ir_text"])
+    if opts.json and "json" in res:
+        sys.stdout.write(res["json"])
     if opts.stats:
         print(ir_stats(res), file=sys.stderr)
     if opts.timings:

@@ -21,3 +21,6 @@ class Options:
     check_ir: bool = False           # run the IR checker after every phase
     dump_after: str | None = None    # phase name or 'all': print that IR to stderr
     stop_after: str | None = None    # phase name: stop there
+    library: bool = False            # --library: DIR/prog.h, DIR/libprog.so, DIR/prog.json
+    namespace: str | None = None     # the library's C prefix (default: from the file stem)
+    json: bool = False               # --json: print the program's JSON description

@@ -162,7 +162,32 @@ static int invert(int d, double A[3][3], double M[3][3])
   return 0;
 }
 
-/* Computes M, t and M^T into img (3x3 storage, identity outside d x d). */
+enum { FRAME_OK = 0, FRAME_BAD_ORIGIN = -1, FRAME_SINGULAR = -2 };
+
+/* Computes M, t and M^T of the d-dimensional frame F into img (3x3 storage,
+ * identity outside d x d). */
+static int frame_to_image(int d, frame *F, dcc_image *img)
+{
+  for (int i = 0; i < d; i++)
+    if (!isfinite(F->o[i]))
+      return FRAME_BAD_ORIGIN;
+  double M[3][3];
+  if (invert(d, F->A, M))
+    return FRAME_SINGULAR;
+  for (int i = 0; i < 3; i++) {
+    double t = 0.0;
+    for (int j = 0; j < 3; j++) {
+      double m = (i < d && j < d) ? M[i][j] + 0.0 : (i == j); /* + 0.0: no -0 */
+      img->w2i[3 * i + j] = (dcc_real)m;
+      img->w2i_MT[3 * j + i] = (dcc_real)m;
+      if (i < d && j < d)
+        t -= m * F->o[j];
+    }
+    img->w2i_t[i] = (dcc_real)t;
+  }
+  return FRAME_OK;
+}
+
 static int set_world_to_index(const nrrd_ctx *c, const nrrd_header *h, const axis_layout *L,
                               dcc_image *img)
 {
@@ -174,25 +199,14 @@ static int set_world_to_index(const nrrd_ctx *c, const nrrd_header *h, const axi
     frame_from_min_max(h, L, &F);
   else
     frame_from_spacings(h, L, &F);
-  int d = L->nspace;
-  for (int i = 0; i < d; i++)
-    if (!isfinite(F.o[i]))
-      return nrrd_fail_file(c, "has a non-finite space origin");
-  double M[3][3];
-  if (invert(d, F.A, M))
+  switch (frame_to_image(L->nspace, &F, img)) {
+  case FRAME_BAD_ORIGIN:
+    return nrrd_fail_file(c, "has a non-finite space origin");
+  case FRAME_SINGULAR:
     return nrrd_fail_file(c, "has singular or non-finite space directions");
-  for (int i = 0; i < 3; i++) {
-    double t = 0.0;
-    for (int j = 0; j < 3; j++) {
-      double m = (i < d && j < d) ? M[i][j] + 0.0 : (i == j); /* + 0.0: no -0 */
-      img->w2i[3 * i + j] = (dcc_real)m;
-      img->w2i_MT[3 * j + i] = (dcc_real)m;
-      if (i < d && j < d)
-        t -= m * F.o[j];
-    }
-    img->w2i_t[i] = (dcc_real)t;
+  default:
+    return 0;
   }
-  return 0;
 }
 
 /* ---- public API ---- */
@@ -244,4 +258,51 @@ void dcc_image_free(dcc_image *img)
 {
   free(img->data);
   memset(img, 0, sizeof *img);
+}
+
+int dcc_image_from_memory(dcc_image *img, const char *input_name, int dim, int ncomp,
+                          const uint32_t *sizes, const dcc_real *data, const double *origin,
+                          const double *dirs, char *err, size_t errlen)
+{
+  nrrd_ctx c = {input_name, NULL, err, errlen};
+  memset(img, 0, sizeof *img);
+  if (err && errlen)
+    err[0] = '\0';
+  if (dim < 1 || dim > 3 || ncomp < 1)
+    return nrrd_fail(&c, "cannot make an image of dimension %d with %d values per voxel", dim, ncomp);
+  size_t count = (size_t)ncomp;
+  for (int j = 0; j < dim; j++) {
+    if (sizes[j] < 1 || sizes[j] > (uint32_t)INT32_MAX)
+      return nrrd_fail(&c, "image axis %d has %u samples (at least 1, at most %d)", j, sizes[j],
+                       INT32_MAX);
+    if (count > SIZE_MAX / sizeof(dcc_real) / sizes[j])
+      return nrrd_fail(&c, "the image is too large");
+    count *= sizes[j];
+  }
+  frame F;
+  memset(&F, 0, sizeof F);
+  for (int j = 0; j < dim; j++) {
+    F.o[j] = origin ? origin[j] : 0.0;
+    for (int i = 0; i < dim; i++)
+      F.A[i][j] = dirs ? dirs[(size_t)j * (size_t)dim + (size_t)i] : (i == j);
+  }
+  switch (frame_to_image(dim, &F, img)) {
+  case FRAME_BAD_ORIGIN:
+    return nrrd_fail(&c, "the image has a non-finite origin");
+  case FRAME_SINGULAR:
+    return nrrd_fail(&c, "the image has singular or non-finite axis directions");
+  default:
+    break;
+  }
+  img->data = malloc(count * sizeof(dcc_real));
+  if (!img->data) {
+    memset(img, 0, sizeof *img);
+    return nrrd_fail(&c, "the image is too large to copy (%zu values)", count);
+  }
+  memcpy(img->data, data, count * sizeof(dcc_real));
+  img->dim = dim;
+  img->ncomp = ncomp;
+  for (int j = 0; j < 3; j++)
+    img->size[j] = j < dim ? (int)sizes[j] : 1;
+  return 0;
 }

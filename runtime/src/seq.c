@@ -226,3 +226,28 @@ void dcc_seq_free(dcc_seq *s)
   free(s->data);
   memset(s, 0, sizeof *s);
 }
+
+int dcc_seq_from_memory(dcc_seq *s, const char *input_name, uint32_t n, int ncomp, int kind,
+                        const void *data, char *err, size_t errlen)
+{
+  nrrd_ctx c = {input_name, NULL, err, errlen};
+  memset(s, 0, sizeof *s);
+  if (err && errlen)
+    err[0] = '\0';
+  if (ncomp < 1 || (kind != DCC_SEQ_REAL && kind != DCC_SEQ_INT))
+    return nrrd_fail(&c, "cannot make a sequence of kind %d with %d values per element", kind, ncomp);
+  if (n == UINT32_MAX)
+    return nrrd_fail(&c, "the sequence has too many elements (%u)", n);
+  size_t esize = kind == DCC_SEQ_INT ? sizeof(dcc_int) : sizeof(dcc_real);
+  size_t count = (size_t)n * (size_t)ncomp;
+  if (count) {
+    s->data = malloc(count * esize);
+    if (!s->data)
+      return nrrd_fail(&c, "the sequence is too large to copy (%zu values)", count);
+    memcpy(s->data, data, count * esize);
+  }
+  s->n = n;
+  s->ncomp = ncomp;
+  s->kind = kind;
+  return 0;
+}

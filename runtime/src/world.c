@@ -247,6 +247,16 @@ int dcc_world_alloc(dcc_world *W, uint64_t n)
   return 0;
 }
 
+void dcc_world_reset(dcc_world *W)
+{
+  W->n = 0, W->nactive = 0, W->nstable = 0, W->steps = 0, W->cur = 0;
+  W->err[0] = 0;
+  W->gblk.err[0] = 0, W->gblk.pr.len = 0;
+  for (int w = 0; w <= W->nworkers; w++)
+    W->ctx[w].failed = 0, W->ctx[w].maxsteps = 0;
+  W->phase = "global initialization";
+}
+
 uint32_t dcc_world_nstrands(const dcc_world *W) { return W->n; }
 void *dcc_world_states(dcc_world *W) { return W->S[W->cur]; }
 const uint8_t *dcc_world_status(const dcc_world *W) { return W->status; }
@@ -639,15 +649,20 @@ int dcc_world_run(dcc_world *W, uint32_t limit)
   W->t_start = W->t_report = dcc_time_now();
   if (!W->prog.bsp) {
     W->phase = "update";
+    for (int w = 0; w < W->nworkers; w++)
+      W->ctx[w].maxsteps = 0;
     block_job job = {W, NULL, W->prog.run_block, limit};
     int rc = run_blocks(W, &job, 0);
     recount(W);
+    uint32_t most = 0; /* this run's steps: the most any strand took */
     for (int w = 0; w < W->nworkers; w++)
-      if (W->ctx[w].maxsteps > W->steps)
-        W->steps = W->ctx[w].maxsteps;
+      if (W->ctx[w].maxsteps > most)
+        most = W->ctx[w].maxsteps;
+    W->steps += most;
     return rc;
   }
-  while (W->nactive > 0 && (limit == 0 || W->steps < limit)) {
+  uint32_t start = W->steps;
+  while (W->nactive > 0 && (limit == 0 || W->steps - start < limit)) {
     if (superstep(W))
       return -1;
     report(W, 0);

@@ -56,6 +56,15 @@ typedef struct {
 int dcc_image_load(dcc_image *img, const char *input_name, const char *path,
                    int dim, int ncomp, char *err, size_t errlen);
 void dcc_image_free(dcc_image *img);
+/* An image from caller memory (the library API): `sizes` holds the samples per
+ * space axis (fastest first), `data` ncomp*sizes[0]*... values (component
+ * fastest, then axis 0, 1, 2), copied; world = A*idx + o with column j of A
+ * the direction of axis j: dirs[j*dim + i] is its component i (NULL: the
+ * identity), origin[dim] (NULL: 0).  0, or -1 with one line in err naming the
+ * input (a size of 0, a singular or non-finite frame). */
+int dcc_image_from_memory(dcc_image *img, const char *input_name, int dim, int ncomp,
+                          const uint32_t *sizes, const dcc_real *data, const double *origin,
+                          const double *dirs, char *err, size_t errlen);
 
 /* ---- dynamic sequences (input T{} and load("f.nrrd")) ---- */
 enum { DCC_SEQ_REAL = 0, DCC_SEQ_INT = 1 };
@@ -80,6 +89,10 @@ typedef struct {
 int dcc_seq_load(dcc_seq *s, const char *input_name, const char *path, int ncomp, int kind,
                  char *err, size_t errlen);
 void dcc_seq_free(dcc_seq *s);  /* frees data and resets to {0} */
+/* A sequence of n elements from caller memory (copied): n*ncomp values of the
+ * element kind (dcc_real or dcc_int).  0, or -1 with one line in err. */
+int dcc_seq_from_memory(dcc_seq *s, const char *input_name, uint32_t n, int ncomp, int kind,
+                        const void *data, char *err, size_t errlen);
 
 /* ---- NRRD output ---- */
 enum { DCC_NRRD_UINT8, DCC_NRRD_INT32, DCC_NRRD_INT64, DCC_NRRD_FLOAT, DCC_NRRD_DOUBLE };

@@ -117,9 +117,15 @@ int dcc_world_alloc(dcc_world *W, uint64_t n);
 /* Runs init_block over blocks of the strands [0, n) on the workers (creation
  * of the initial strands); 0, or -1 when one failed. */
 int dcc_world_init_strands(dcc_world *W, void (*init_block)(dcc_ctx *X, uint32_t begin, uint32_t end));
-/* Runs until no strand is active or after `limit` supersteps (0: no limit).
- * Returns 0, or -1 when a strand failed (dcc_world_error says why). */
+/* Runs until no strand is active or after `limit` more supersteps (0: no
+ * limit); without supersteps, every active strand takes up to `limit` more
+ * steps.  May be called again to go on.  Returns 0, or -1 when a strand
+ * failed (dcc_world_error says why). */
 int dcc_world_run(dcc_world *W, uint32_t limit);
+/* Forgets the strands, the step count and the error, keeping the workers and
+ * the memory, so that the world can be initialized and run again from the
+ * start (the library's create_strands). */
+void dcc_world_reset(dcc_world *W);
 /* Flushes what sequential code printed through dcc_world_ctx and reports a
  * failure it recorded: 0 or -1. */
 int dcc_world_sync(dcc_world *W);
@@ -129,7 +135,8 @@ void *dcc_world_states(dcc_world *W);                /* the current states */
 const uint8_t *dcc_world_status(const dcc_world *W);
 uint32_t dcc_world_num_active(const dcc_world *W);
 uint32_t dcc_world_num_stable(const dcc_world *W);
-uint32_t dcc_world_steps(const dcc_world *W);       /* supersteps taken (max over strands without supersteps) */
+uint32_t dcc_world_steps(const dcc_world *W);       /* supersteps taken (without supersteps: the sum over
+                                                        runs of the most steps a strand took in each) */
 const char *dcc_world_error(const dcc_world *W);    /* "" when none */
 void dcc_world_free(dcc_world *W);
 
