@@ -127,7 +127,7 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     if opts.output is None:
         return res
     res["cached"] = run_phase("build", timings, build_executable, c_text, Path(opts.output),
-                              opts.double, opts.use_cache, opts.long_int)
+                              opts.double, opts.use_cache, opts.long_int, opts.portable)
     if quick is not None:
         _remember(quick, Path(opts.output))
     return res
@@ -140,7 +140,11 @@ def _quick_key(text: str, opts: Options) -> str:
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256(text.encode())
     import os
-    h.update(f"double={opts.double} long_int={opts.long_int} cc={os.environ.get('CC', 'cc')}".encode())
+    h.update(f"double={opts.double} long_int={opts.long_int} portable={opts.portable} "
+             f"cc={os.environ.get('CC', 'cc')}".encode())
+    if not opts.portable:
+        from dcc.codegen_c.build import cc, host_target
+        h.update(host_target(cc())[1].encode())
     for sub in ("dcc", "grammar", "runtime"):
         for f in sorted((root / sub).rglob("*")):
             if f.suffix in (".py", ".lark", ".c", ".h") and f.is_file():
@@ -179,6 +183,9 @@ def parse_args(argv: list[str]) -> Options:
     ap.add_argument("--emit-c", metavar="FILE", help="also write the generated C to FILE")
     ap.add_argument("--double", action="store_true", help="64-bit reals (default: 32-bit float)")
     ap.add_argument("--long-int", action="store_true", help="64-bit ints (default: 32-bit)")
+    ap.add_argument("--portable", action="store_true",
+                    help="generate code for any CPU of this architecture (default: for this machine's "
+                         "CPU, -march=native; results are bit-identical either way)")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
     ap.add_argument("--stats", action="store_true",
@@ -206,7 +213,7 @@ def parse_args(argv: list[str]) -> Options:
         out = None
     return Options(source=a.source, output=out, check_only=a.check or a.stop_after in ("parse", "typecheck"),
                    print_ir=a.print_ir, ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double,
-                   long_int=a.long_int,
+                   long_int=a.long_int, portable=a.portable,
                    use_cache=not (a.no_cache or a.stats), timings=a.timings or a.stats,
                    stats=a.stats, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after,

@@ -15,6 +15,7 @@ class Options:
     emit_c: str | None = None
     double: bool = False
     long_int: bool = False           # 64-bit int (default 32-bit)
+    portable: bool = False           # code for any CPU of the architecture (default: this host's)
     use_cache: bool = True
     timings: bool = False
     stats: bool = False              # print IR sizes (and timings)

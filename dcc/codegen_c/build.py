@@ -8,8 +8,10 @@ the cached binary.  Cache location: $DCC_CACHE_DIR, else ~/.cache/dcc.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -37,8 +39,34 @@ def cache_dir() -> Path:
     return d
 
 
-def flags(double: bool, long_int: bool = False, extra: tuple[str, ...] = ()) -> list[str]:
+@functools.lru_cache(maxsize=None)
+def host_target(compiler: str) -> tuple[tuple[str, ...], str]:
+    """(-march=native,) and what it means on this machine (the compiler driver's
+    expansion of it, part of every cache key: a cache shared by machines with
+    different CPUs never hands one the other's code), or ((), "") when the compiler
+    does not accept -march=native (then the code is portable)."""
+    try:
+        r = subprocess.run([compiler, "-march=native", "-###", "-x", "c", "-c", os.devnull, "-o", os.devnull],
+                           capture_output=True, text=True, timeout=60, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return (), ""
+    if r.returncode != 0 or "warning" in r.stderr:
+        return (), ""
+    # the options the driver passes on (-march=rocketlake -mavx2 ... / -target-cpu ...),
+    # without paths (temporary file names change from run to run)
+    opts = [t for t in re.findall(r'"([^"]*)"', r.stderr) if "/" not in t and t != os.devnull]
+    return ("-march=native",), " ".join(opts)
+
+
+def flags(double: bool, long_int: bool = False, extra: tuple[str, ...] = (), portable: bool = False) -> list[str]:
+    """The C compiler's flags.  Unless `portable`, code is for the host CPU
+    (-march=native, as the original compiler does: wider vectors, AVX); with
+    -ffp-contract=off and no -ffast-math the compiler may not fuse or reassociate
+    floating-point operations, so results are bit-identical to portable builds
+    (tests/e2e/test_portable.py)."""
     f = BASE_FLAGS + ["-I", str(RUNTIME / "include")]
+    if not portable:
+        f += host_target(cc())[0]
     if double:
         f.append("-DDCC_DOUBLE")
     if long_int:
@@ -60,7 +88,8 @@ def runtime_sources() -> list[Path]:
 
 def runtime_hash(fl: list[str]) -> str:
     files = runtime_sources() + sorted((RUNTIME / "include").rglob("*.h")) + sorted((RUNTIME / "src").glob("*.h"))
-    return _hash(cc(), " ".join(fl), *[f.name.encode() + f.read_bytes() for f in files])
+    target = host_target(cc())[1] if "-march=native" in fl else ""
+    return _hash(cc(), " ".join(fl), target, *[f.name.encode() + f.read_bytes() for f in files])
 
 
 def _run(cmd: list[str], what: str) -> None:
@@ -87,9 +116,9 @@ def runtime_objects(fl: list[str]) -> list[Path]:
 
 
 def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = True,
-                     long_int: bool = False) -> bool:
+                     long_int: bool = False, portable: bool = False) -> bool:
     """Compile and link; returns True when the executable came from the cache."""
-    fl = flags(double, long_int)
+    fl = flags(double, long_int, portable=portable)
     key = _hash(c_text, " ".join(fl), runtime_hash(fl))
     cached = cache_dir() / f"exe-{key}"
     if use_cache and cached.exists():

@@ -1,0 +1,105 @@
+"""Benchmark: dcc against what a Python user would write instead (printed, never asserted).
+
+Fig. 2 and the Sec. 4.1 ridge-line renderer (evecs/evals of the Hessian), on the
+Möbius volume at Fig. 2's camera (bench/baseline_common.RenderInputs: camEye 4 6 6,
+camDepth 3, camFOV 12, rayStep 0.005, thick 0.03, v0 0.3), rendered in one script,
+runs alternating, with 1 and 2 threads:
+
+* dcc: the executable built from programs/paper/<program>.diderot (float), wall time
+  of the whole command (process start, NRRD read, render, NRRD write), `-n T`
+  (built for this CPU, dcc's default); with --portable also the `dcc --portable` build;
+* numba: bench/numba_fig2.py, the straightforward transcription (rows over prange,
+  separable weights, float32, fastmath off), render call only (JIT excluded,
+  measured once before), `numba.set_num_threads(T)`.
+
+Printed per program and thread count: median seconds, ns per probed sample
+(samples inside the volume, counted by the baseline: wall time x threads / samples),
+dcc / numba ratio, and the largest |difference| between the two images (the
+transcription follows dcc's float operation order: differences are rounding).
+
+    python3 bench/bench_baselines.py [--res 384] [--repeat 5] [--threads 1,2] [--portable]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from baseline_common import RenderInputs, compare, read_rgba  # noqa: E402
+from numba_fig2 import Renderer, set_threads  # noqa: E402
+
+from dcc.data import synth  # noqa: E402
+
+PROGRAMS = ("fig2", "sec41_ridge_line")
+
+
+def build(program: str, out: Path, extra: list[str]) -> bool:
+    r = subprocess.run([sys.executable, "-m", "dcc", str(ROOT / "programs/paper" / f"{program}.diderot"),
+                        "-o", str(out), *extra], capture_output=True, text=True, check=False)
+    if r.returncode != 0:
+        print(f"(dcc {' '.join(extra)} failed for {program}: {r.stderr.strip().splitlines()[-1]})")
+    return r.returncode == 0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--res", type=int, default=384)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--portable", action="store_true", help="also time dcc's --portable build")
+    ap.add_argument("programs", nargs="*", default=list(PROGRAMS))
+    a = ap.parse_args()
+    threads = [int(t) for t in a.threads.split(",")]
+    inp = RenderInputs(imgRes=a.res)
+    with tempfile.TemporaryDirectory() as td:
+        d = Path(td)
+        vol = d / "mobius.nrrd"
+        synth.write_nrrd(synth.mobius(), vol)
+        renderer = Renderer(vol)
+        print(f"{a.res}x{a.res}, Fig. 2 camera, rayStep {inp.rayStep}; medians of {a.repeat}")
+        print(f"{'program':18s} {'thr':>3s} {'variant':8s} {'seconds':>8s} {'ns/sample':>10s} "
+              f"{'/numba':>7s} {'max|diff|':>10s}")
+        for prog in a.programs:
+            variants = {"dcc": []}
+            if not build(prog, d / prog, []):
+                continue
+            if a.portable and build(prog, d / f"{prog}_portable", ["--portable"]):
+                variants["portable"] = ["--portable"]
+            samples = renderer.probed_samples(inp)
+            t0 = time.perf_counter()
+            renderer.render(prog, inp.with_(imgRes=2))
+            jit = time.perf_counter() - t0
+            for nt in threads:
+                set_threads(nt)
+                times: dict[str, list[float]] = {v: [] for v in (*variants, "numba")}
+                img = None
+                for _ in range(a.repeat):
+                    for v in variants:
+                        exe = d / (prog if v == "dcc" else f"{prog}_{v}")
+                        cmd = [str(exe), *inp.dcc_args(prog), "-vol", str(vol), "-o", str(d / f"{v}.nrrd"),
+                               "-n", str(nt)]
+                        t0 = time.perf_counter()
+                        subprocess.run(cmd, check=True, capture_output=True)
+                        times[v].append(time.perf_counter() - t0)
+                    t0 = time.perf_counter()
+                    img = renderer.render(prog, inp)
+                    times["numba"].append(time.perf_counter() - t0)
+                med = {v: statistics.median(ts) for v, ts in times.items()}
+                for v, s in med.items():
+                    diff = "" if v == "numba" else f"{compare(read_rgba(d / f'{v}.nrrd'), img)['max']:10.2e}"
+                    print(f"{prog:18s} {nt:3d} {v:8s} {s:8.3f} {s * nt / samples * 1e9:10.1f} "
+                          f"{s / med['numba']:7.2f} {diff}", flush=True)
+            print(f"({prog}: {samples} probed samples; numba JIT {jit:.1f} s, not counted)")
+
+
+if __name__ == "__main__":
+    main()
