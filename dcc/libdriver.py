@@ -59,7 +59,7 @@ def finish_library(opts: Options, res: dict, low, timings: dict, run_phase: Call
     stem.parent.mkdir(parents=True, exist_ok=True)
     header, js, so = library_paths(stem, desc["namespace"])
     res["cached"] = run_phase("build", timings, build_shared, lib.c, so, so.name, opts.double,
-                              opts.use_cache, opts.long_int)
+                              opts.use_cache, opts.long_int, opts.portable)
     header.write_text(lib.header)
     js.write_text(res["json"])
     return res

@@ -71,8 +71,8 @@ def _build(opts: Options, ns: str, key: str, dest: Path) -> None:
     from dcc.codegen_c.library import cdef_text
     res = _front(opts)
     lib = res["library"]
-    obj = library_object(lib.c, opts.double, opts.long_int)
-    rt = link_objects(opts.double, opts.long_int)
+    obj = library_object(lib.c, opts.double, opts.long_int, opts.portable)
+    rt = link_objects(opts.double, opts.long_int, opts.portable)
     tmp = Path(tempfile.mkdtemp(dir=cache_dir(), prefix="py-tmp-"))
     try:
         (tmp / f"{ns}.h").write_text(lib.header)
@@ -108,8 +108,11 @@ def _load(dest: Path, ns: str, key: str) -> ModuleType:
 
 
 def compile(source: str | os.PathLike, double: bool = False, long_int: bool = False,
-            namespace: str | None = None, use_cache: bool = True):
+            namespace: str | None = None, use_cache: bool = True, portable: bool = False):
     """Compile a Diderot program (cached) and load it: a dcc.Program.
+
+    The options are the command line's (--double, --long-int, --namespace,
+    --no-cache, --portable).
 
     Raises FileNotFoundError for a missing file, ProgramError (with the
     file:line:col: diagnostics) when the program does not compile."""
@@ -124,7 +127,7 @@ def compile(source: str | os.PathLike, double: bool = False, long_int: bool = Fa
         raise ValueError(why)
     text = path.read_text(encoding="utf-8")
     opts = Options(source=str(path), library=True, namespace=ns, double=double, long_int=long_int,
-                   use_cache=use_cache)
+                   use_cache=use_cache, portable=portable)
     key = _key(path, text, opts, ns)
     dest = cache_dir() / f"py-{key}"
     with _lock:

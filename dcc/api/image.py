@@ -8,7 +8,8 @@
 An array is indexed as pynrrd reads a NRRD with index_order="C": the space
 axes slowest first, then the voxel components, so a 3-D scalar volume of
 sizes (nx, ny, nz) is array[z, y, x] and a 1-D colormap of 3-vectors is
-array[x, c].  World position = origin + sum_j idx_j * directions[j], where
+array[x, c]; with index_order="F" (pynrrd's default) the order is reversed,
+components first: array[x, y, z] or array[c, x].  World position = origin + sum_j idx_j * directions[j], where
 idx_0 is the fastest axis (x) and directions[j] the world-space step along
 axis j (NRRD's "space directions", one row per axis, fastest first).
 """
@@ -25,9 +26,12 @@ class Image:
     """An image input: data, spacing/orientation, or a NRRD file name."""
 
     def __init__(self, data, spacing: float | Sequence[float] | None = None,
-                 origin: Sequence[float] | None = None, directions=None, dim: int | None = None):
+                 origin: Sequence[float] | None = None, directions=None, dim: int | None = None,
+                 index_order: str = "C"):
+        if index_order not in ("C", "F"):
+            raise ValueError(f"index_order must be 'C' or 'F', got {index_order!r}")
         self.path: str | None = None
-        self._data = np.asarray(data)
+        self._data = np.asarray(data) if index_order == "C" else np.asarray(data).T
         if self._data.dtype.kind not in "biuf":
             raise TypeError(f"image data must be numbers, got dtype {self._data.dtype}")
         given = [len(np.atleast_1d(x)) for x in (spacing, origin) if x is not None and np.ndim(x) > 0]

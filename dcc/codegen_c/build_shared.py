@@ -23,13 +23,13 @@ from dcc.codegen_c.build import LIBS, _hash, _install, _run, cache_dir, cc, flag
 PIC = ("-fPIC", "-fvisibility=hidden")
 
 
-def pic_flags(double: bool, long_int: bool = False) -> list[str]:
-    return flags(double, long_int, PIC)
+def pic_flags(double: bool, long_int: bool = False, portable: bool = False) -> list[str]:
+    return flags(double, long_int, PIC, portable)
 
 
-def library_object(c_text: str, double: bool, long_int: bool = False) -> Path:
+def library_object(c_text: str, double: bool, long_int: bool = False, portable: bool = False) -> Path:
     """The cached position-independent object of a library's C."""
-    fl = pic_flags(double, long_int)
+    fl = pic_flags(double, long_int, portable)
     obj = cache_dir() / f"libobj-{_hash(c_text, ' '.join(fl), runtime_hash(fl))}.o"
     if obj.exists():
         return obj
@@ -42,22 +42,22 @@ def library_object(c_text: str, double: bool, long_int: bool = False) -> Path:
     return obj
 
 
-def link_objects(double: bool, long_int: bool = False) -> list[Path]:
+def link_objects(double: bool, long_int: bool = False, portable: bool = False) -> list[Path]:
     """The runtime's position-independent objects (cached)."""
-    return runtime_objects(pic_flags(double, long_int))
+    return runtime_objects(pic_flags(double, long_int, portable))
 
 
 def build_shared(c_text: str, out: Path, soname: str, double: bool, use_cache: bool = True,
-                 long_int: bool = False) -> bool:
+                 long_int: bool = False, portable: bool = False) -> bool:
     """Compile and link lib<ns>.so; returns True when it came from the cache."""
-    fl = pic_flags(double, long_int)
+    fl = pic_flags(double, long_int, portable)
     key = _hash(c_text, " ".join(fl), runtime_hash(fl), soname)
     cached = cache_dir() / f"so-{key}.so"
     if use_cache and cached.exists():
         _install(cached, out)
         return True
-    obj = library_object(c_text, double, long_int)
-    objs = link_objects(double, long_int)
+    obj = library_object(c_text, double, long_int, portable)
+    objs = link_objects(double, long_int, portable)
     with tempfile.TemporaryDirectory(dir=cache_dir()) as td:
         so = Path(td) / soname
         _run([cc(), "-shared", *fl, f"-Wl,-soname,{soname}", str(obj), *map(str, objs), "-o", str(so), *LIBS],
