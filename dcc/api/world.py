@@ -96,9 +96,12 @@ class Program:
     def fn(self, what: str):
         return getattr(self.lib, f"{self.namespace}_{what}")
 
-    def world(self, workers: int | None = None, verbose: bool = False, **inputs) -> World:
-        """A new world (`workers` threads, default one per core), with the given inputs set."""
-        w = World(self, workers, verbose)
+    def world(self, workers: int | None = None, verbose: bool = False, echo: bool = True, **inputs) -> World:
+        """A new world (`workers` threads, default one per core), with the given inputs set.
+
+        The program's print output goes to sys.stdout after each call (so a
+        notebook shows it), or with echo=False is collected in `w.printed`."""
+        w = World(self, workers, verbose, echo)
         for k, v in inputs.items():
             setattr(w.inputs, k, v)
         return w
@@ -113,7 +116,7 @@ def make_program(module, description: dict) -> Program:
     outs = "\n".join(f"    {d['type-text']} {d['name']}" for d in description["outputs"])
     doc = (f"Diderot program {description['program']} ({description['source-file']}), "
            f"{'a collection' if description['strands'] == 'collection' else 'a grid'} of strands.\n\n"
-           f"prog.world(workers=None, verbose=False, **inputs) makes a world.\n\n"
+           f"prog.world(workers=None, verbose=False, echo=True, **inputs) makes a world.\n\n"
            f"Inputs (w.inputs.NAME = value):\n{ins}\n\nOutputs (w.outputs[NAME]):\n{outs}\n")
     cls = type(f"Program_{description['namespace']}", (Program,), {"__doc__": doc})
     return cls(module, description)
@@ -184,8 +187,9 @@ class Outputs:
 class World:
     """One instance of a program: inputs, strands, runs, outputs."""
 
-    def __init__(self, program: Program, workers: int | None, verbose: bool):
+    def __init__(self, program: Program, workers: int | None, verbose: bool, echo: bool = True):
         self.program = program
+        self.echo, self.printed = echo, ""
         ffi, fn = program.ffi, program.fn
         raw = fn("new_world")()
         if raw == ffi.NULL:
@@ -219,6 +223,9 @@ class World:
         text = self.program.ffi.string(fn("get_print")(self._w))
         if text:
             fn("clear_print")(self._w)
+            if not self.echo:
+                self.printed += text.decode("utf-8", "replace")
+                return
             sys.stdout.write(text.decode("utf-8", "replace"))
             sys.stdout.flush()
 
