@@ -13,7 +13,16 @@ See dcc.api.world (Program, World), dcc.api.image (Image) and docs/design.md.
 
 from dcc.api.build import ProgramError, compile
 from dcc.api.image import Image
-from dcc.api.world import ACTIVE, DEAD, STABLE, InputError, Program, RunError, UnknownInputError, World
+from dcc.api.world import (
+    ACTIVE,
+    DEAD,
+    STABLE,
+    InputError,
+    Program,
+    RunError,
+    UnknownInputError,
+    World,
+)
 
 __all__ = ["ACTIVE", "DEAD", "STABLE", "Image", "InputError", "Program", "ProgramError", "RunError",
            "UnknownInputError", "World", "compile"]

@@ -20,12 +20,11 @@ import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
 from dcc.api.display import OutputArray
-from dcc.api.image import Image
 
 ACTIVE, STABLE, DEAD = 0, 1, 2
 
@@ -380,7 +379,7 @@ class World:
                 self.program.ffi.release(self._w)
                 self._w = None
 
-    def __enter__(self) -> World:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -123,7 +123,7 @@ class _Inputs:
             gbody = f"    *v = ({api}){field};"
         self.decls += [f"{ns}_API {sig};", f"{ns}_API {gsig};"]
         self.funcs.append(f"{sig}\n{{\n    w->err[0] = 0;\n{body}\n    w->is_set[{k}] = 1;\n    return false;\n}}\n")
-        unset = f"input '%s' is not set (it has no default)"
+        unset = "input '%s' is not set (it has no default)"
         self.funcs.append(f"{gsig}\n{{\n    w->err[0] = 0;\n    if (!w->is_set[{k}])\n"
                           f"        return dcc_lib_fail(w, \"{unset}\", {c_string(inp.slot.name)});\n"
                           f"{gbody}\n    return false;\n}}\n")
@@ -257,7 +257,7 @@ def emit_library(mod: ir.Module, program_c: str, desc: dict, double: bool, long_
         "NS": ns,
     })
     export = f'#define {ns}_API __attribute__((visibility("default")))'
-    c = "\n".join([program_c, "/* ---- the library's header ---- */", export, header, wrapper])
+    c = f"{program_c}\n/* ---- the library's header ---- */\n{export}\n{header}\n{wrapper}"
     return LibraryText(header, c)
 
 

@@ -28,8 +28,8 @@ def fig2_args(vol, res: int = RES, eye=CAM.camEye) -> list:
 
 
 def fig2_inputs(res: int = RES, eye=CAM.camEye) -> dict:
-    return dict(camEye=eye, camDepth=CAM.camDepth, camFOV=CAM.camFOV, imgRes=res, rayStep=CAM.rayStep,
-                thick=CAM.thick, v0=CAM.v0)
+    return {"camEye": eye, "camDepth": CAM.camDepth, "camFOV": CAM.camFOV, "imgRes": res,
+            "rayStep": CAM.rayStep, "thick": CAM.thick, "v0": CAM.v0}
 
 
 APPB_ISO = 0.5

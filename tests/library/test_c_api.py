@@ -11,7 +11,15 @@ import nrrd
 import numpy as np
 import pytest
 
-from tests.library.conftest import APPB_ARGS, APPB_ISO, RES, build_app, build_library, fig2_args, run
+from tests.library.conftest import (
+    APPB_ARGS,
+    APPB_ISO,
+    RES,
+    build_app,
+    build_library,
+    fig2_args,
+    run,
+)
 
 
 @pytest.fixture(scope="module")

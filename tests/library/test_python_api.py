@@ -17,7 +17,14 @@ import pytest
 
 import dcc
 from dcc.data import synth
-from tests.library.conftest import APPB_ARGS, APPB_ISO, PAPER, RES, fig2_args, fig2_inputs
+from tests.library.conftest import (
+    APPB_ARGS,
+    APPB_ISO,
+    PAPER,
+    RES,
+    fig2_args,
+    fig2_inputs,
+)
 
 
 def exe_output(exe, args, name="out.nrrd"):
