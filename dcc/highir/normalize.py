@@ -7,7 +7,9 @@ Expects HighIR from `high`.  For every `ein` Let, in program order:
   probes that use them;
 * a tensor argument defined by an `ein` Let in the same body and used only
   here is substituted too (fusion without duplicating work or moving it into
-  a loop);
+  a loop), while the fused operator stays below FUSE_LIMIT term nodes (a sum
+  of 3000 terms written by a tool is fused in chunks, not re-normalized whole
+  at each of its 3000 additions: linear time, not quadratic);
 * the fused operator is normalized (dcc.ein.normalize): probes are pushed
   through arithmetic and derivatives onto the kernels.
 
@@ -25,6 +27,8 @@ from dcc import ir
 from dcc.diagnostics import InternalError
 from dcc.ein.traverse import map_params
 from dcc.types import FieldTy
+
+FUSE_LIMIT = 256   # term nodes; the paper's programs fuse tensor operators of at most 30
 
 
 def _count_uses(body: ir.Body, counts: Counter) -> None:
@@ -110,7 +114,20 @@ class Fuser:
             return True
         if not isinstance(p, E.TenParam) or not p.subst:
             return False
-        return d[1] == depth and self.uses[a] == 1 and not _has_probe(d[0].attr("ein"))
+        inner = d[0].attr("ein")
+        return (d[1] == depth and self.uses[a] == 1 and not _has_probe(inner)
+                and _size(e.body, FUSE_LIMIT) + _size(inner.body, FUSE_LIMIT) <= FUSE_LIMIT)
+
+
+def _size(t: E.Term, limit: int) -> int:
+    """The number of nodes of t, counted up to limit + 1."""
+    from dcc.ein.traverse import walk
+    n = 0
+    for _ in walk(t):
+        n += 1
+        if n > limit:
+            break
+    return n
 
 
 def _has_probe(e: E.Ein) -> bool:

@@ -17,11 +17,15 @@ from lark import Lark, Token
 from lark.exceptions import UnexpectedInput
 
 from dcc import ast as A
-from dcc.diagnostics import CompileError, Source
+from dcc.diagnostics import CompileError, Source, error
 from dcc.parser.build import AstBuilder
 from dcc.parser.errors import syntax_error
 
-__all__ = ["grammar_path", "parse", "parse_file"]
+__all__ = ["MAX_NESTING", "grammar_path", "parse", "parse_file"]
+
+# Deepest nesting of the syntax tree a program may have: the phases recurse once
+# or a few times per level, and dcc.deepstack gives them room for ten times this.
+MAX_NESTING = 10_000
 
 _ROOT = Path(__file__).resolve().parents[2]
 _parser: Lark | None = None
@@ -74,7 +78,26 @@ def parse(text: str, path: str = "<input>") -> A.Program:
     except CompileError as err:
         err.source = Source(path, text)  # type: ignore[attr-defined]
         raise
+    deep = _too_deep(prog, MAX_NESTING)
+    if deep is not None:
+        err = error(deep.span, f"expression nested too deeply (more than {MAX_NESTING} levels)")
+        err.source = Source(path, text)  # type: ignore[attr-defined]
+        raise err
     return replace(prog, path=path)
+
+
+def _too_deep(root: object, limit: int) -> object | None:
+    """The first AST node nested deeper than limit (iteratively), or None."""
+    stack = [(root, 1)]
+    while stack:
+        node, d = stack.pop()
+        if d > limit:
+            return node
+        for name in getattr(node, "__slots__", ()):
+            v = getattr(node, name)
+            kids = v if isinstance(v, tuple) else (v,)
+            stack.extend((k, d + 1) for k in kids if type(k).__module__ == "dcc.ast")
+    return None
 
 
 def parse_file(path: str | Path) -> A.Program:
