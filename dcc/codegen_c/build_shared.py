@@ -18,7 +18,17 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from dcc.codegen_c.build import LIBS, _hash, _install, _run, cache_dir, cc, flags, runtime_hash, runtime_objects
+from dcc.codegen_c.build import (
+    LIBS,
+    _hash,
+    _install,
+    _run,
+    cache_dir,
+    cc,
+    flags,
+    runtime_hash,
+    runtime_objects,
+)
 
 PIC = ("-fPIC", "-fvisibility=hidden")
 
