@@ -29,7 +29,7 @@ LOW_OPS = {
     "imod", "ineg", "iabs", "imin", "imax", "rlt", "rle", "rgt", "rge", "req", "rne", "ilt", "ile",
     "igt", "ige", "ieq", "ine", "beq", "bne", "and", "or", "not", "seq_str", "sne_str", "img_M",
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
-    "vconst", "vsplat", "vmul", "vadd", "vdot", "vload_row",
+    "vconst", "vsplat", "vmul", "vadd", "vdot", "vdott", "vload_row",
     "strand_get", "dseq_len", "dseq_get", "aget_dyn", "num_active", "num_stable", "num_strands",
     "int_extreme", "nbhd_load", "sepdot", "vlane", "call", "r2w", "w2r", "awiden",
 }

@@ -93,20 +93,23 @@ def test_state_nothing_reads_gets_no_storage():
 
 def test_guarded_probe_uses_short_vectors(tmp_path):
     """Under inside(), a bspln3 Hessian probe loads its 4x4 x-rows of 4 voxels once each as
-    vectors, each dotted with the three x-weight vectors (orders 0, 1, 2), and no scalar
-    voxel loads remain.  A c4hexic neighbourhood (216 voxels) is one array filled by a
+    vectors and no scalar voxel loads remain.  Four rows at a time (a z slab) are dotted
+    with each of the three x-weight vectors (orders 0, 1, 2) by one transposed dot
+    (vdott: 3 x 4 = 12), the four slabs' y sums for the 6 (x, y) order pairs with sum
+    <= 2 by 6 more, and the z sum of each of the 6 second derivatives is one dot.  A c4hexic neighbourhood (216 voxels) is one array filled by a
     loop, reduced over x by 3 weight vectors (orders 0-2), over y for the 6 order pairs
     with sum <= 2 and over z for the 6 derivative combinations of order 2 (15 reductions,
     the unrolled form's 216-voxel row sums included)."""
     src = tmp_path / "b3.diderot"
     src.write_text((GOLDEN / "hessian_guarded.diderot").read_text()
                    .replace("field#4(3)[] F = c4hexic", "field#2(3)[] F = bspln3"))
-    for path, rows, dots, loads, arrays, sepdots in ((src, 16, 48, 0, 0, 0),
-                                                     (GOLDEN / "hessian_guarded.diderot", 0, 0, 0, 1, 15)):
+    for path, rows, dots, tdots, loads, arrays, sepdots in ((src, 16, 6, 18, 0, 0, 0),
+                                                            (GOLDEN / "hessian_guarded.diderot", 0, 0, 0, 0, 1, 15)):
         low = compile_program(Options(source=str(path), print_ir="text", ir_stage="low"))["ir_text"]
         update = low[low.index("update()"):]
         assert update.count("= vload_row(") == rows
         assert update.count("= vdot(") == dots
+        assert update.count("= vdott(") == tdots
         assert update.count("= img_load(") == loads
         assert update.count("= nbhd_load(") == arrays
         assert update.count("= sepdot(") == sepdots

@@ -101,11 +101,49 @@ def _vdot(n: int) -> str:
             f"    dcc_vec{w} p = a * b;\n    return {total};\n}}")
 
 
+def _vdott(n: int) -> str:
+    """dcc_vdott{n}(w, r_0 .. r_{n-1}): lane i = dcc_vdot{n}(w, r_i), the same sums in
+    the same order, vertically: the products are transposed (lane j of column c_j
+    holds p_i[j]) and the columns added left to right."""
+    rs = ", ".join(f"dcc_vec{n} r{i}" for i in range(n))
+    body = [f"    dcc_vec{n} " + ", ".join(f"p{i} = w * r{i}" for i in range(n)) + ";"]
+    if n == 2:
+        body += ["    dcc_vec2 c0 = DCC_SHUF2(p0, p1, 0, 2), c1 = DCC_SHUF2(p0, p1, 1, 3);",
+                 "    return c0 + c1;"]
+    else:
+        body += ["    dcc_vec4 t0 = DCC_SHUF4(p0, p1, 0, 4, 1, 5), t1 = DCC_SHUF4(p2, p3, 0, 4, 1, 5);",
+                 "    dcc_vec4 t2 = DCC_SHUF4(p0, p1, 2, 6, 3, 7), t3 = DCC_SHUF4(p2, p3, 2, 6, 3, 7);",
+                 "    dcc_vec4 c0 = DCC_SHUF4(t0, t1, 0, 1, 4, 5), c1 = DCC_SHUF4(t0, t1, 2, 3, 6, 7);",
+                 "    dcc_vec4 c2 = DCC_SHUF4(t2, t3, 0, 1, 4, 5), c3 = DCC_SHUF4(t2, t3, 2, 3, 6, 7);",
+                 "    return ((c0 + c1) + c2) + c3;"]
+    return (f"static inline dcc_vec{n} dcc_vdott{n}(dcc_vec{n} w, {rs})\n{{\n" + "\n".join(body) + "\n}")
+
+
+SHUFFLE_MACROS = [
+    "#if defined(__clang__) || __GNUC__ >= 12",
+    "#define DCC_SHUF2(a, b, i, j) __builtin_shufflevector(a, b, i, j)",
+    "#define DCC_SHUF4(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)",
+    "#else /* older GCC: __builtin_shuffle with an integer mask of the lane size */",
+    "#ifdef DCC_DOUBLE",
+    "typedef long long dcc_lane_t;",
+    "#else",
+    "typedef int dcc_lane_t;",
+    "#endif",
+    "typedef dcc_lane_t dcc_mask2 __attribute__((vector_size(2 * sizeof(dcc_lane_t))));",
+    "typedef dcc_lane_t dcc_mask4 __attribute__((vector_size(4 * sizeof(dcc_lane_t))));",
+    "#define DCC_SHUF2(a, b, i, j) __builtin_shuffle(a, b, (dcc_mask2){i, j})",
+    "#define DCC_SHUF4(a, b, i, j, k, l) __builtin_shuffle(a, b, (dcc_mask4){i, j, k, l})",
+    "#endif",
+]
+
+
 VECTOR_PRELUDE = [
     "/* short vectors (GCC vector extension) for kernel weights and voxel rows */",
     *(f"typedef dcc_real dcc_vec{w} __attribute__((vector_size({w} * sizeof(dcc_real))));" for w in (2, 4, 8)),
     *(f"typedef double dcc_wvec{w} __attribute__((vector_size({w} * sizeof(double))));" for w in (2, 4, 8)),
     *(_vdot(n) for n in (2, 4, 6)),
+    *SHUFFLE_MACROS,
+    *(_vdott(n) for n in (2, 4)),
     *(f"static inline dcc_vec{w} dcc_vload{w}(const dcc_real *p)\n{{\n"
       f"    dcc_vec{w} v;\n    __builtin_memcpy(&v, p, sizeof v);\n    return v;\n}}" for w in (2, 4)),
     "",
@@ -411,6 +449,8 @@ class FuncEmitter:
                 return f"{a[0]}[{int(s.attr('i'))}]"
             case "vdot":
                 return f"dcc_vdot{s.args[0].ty[1]}({a[0]}, {a[1]})"
+            case "vdott":
+                return f"dcc_vdott{s.dst.ty[1]}({', '.join(a)})"
             case "vload_row":
                 img, ix, iy, iz = a
                 n = s.dst.ty[1]

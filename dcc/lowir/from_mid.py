@@ -630,6 +630,8 @@ class Lowerer:
         lanes, fx = self.wsrc[args[1]]
         wx = self.vpoly(lanes, fx, lb)
         zero = lb.int(0)
+        if n in (2, 4) and d >= 2 and all(w in self.wsrc for w in args[2:1 + d]):
+            return LV((), (self.sep_sum_transposed(im, idx, d, n, wx, args, lb),))
 
         def rows(fixed: dict[int, int]) -> ir.Temp:
             """The sum over the axes not yet fixed, outermost (z) first, x innermost."""
@@ -645,6 +647,34 @@ class Lowerer:
             return acc
 
         return LV((), (rows({}),))
+
+    def sep_sum_transposed(self, im: ir.Temp, idx: tuple, d: int, n: int, wx: ir.Temp, args: list[LV],
+                           lb: LowBuilder) -> ir.Temp:
+        """sep_sum with n (2 or 4) rows at a time: `vdott(w, r_0 .. r_{n-1})` is the
+        vector of the n dots w·r_i (each lane the products summed left to right,
+        computed as n vector products, a transpose and n − 1 vector sums), so the x
+        dots of the n rows of a z slab come out as one vector, the y sums of the n
+        slabs as one more, and the z sum is one dot with the z weights.  Every lane
+        is the same expression in the same order as in the scalar sums (Σ_z w_z
+        (Σ_y w_y (w_x · row))), so the results are the same bits, with a third of
+        the instructions and none of the horizontal additions per row."""
+        zero = lb.int(0)
+        ws = [wx] + [self.vpoly(*self.wsrc[args[1 + a]], lb) for a in range(1, d)]
+        vty = ("vec", n)
+
+        def level(axis: int, fixed: dict[int, int]) -> ir.Temp:
+            """Lane i: the sum over the axes below `axis`, with `axis` at offset i."""
+            if axis == 1:
+                def row(i: int) -> ir.Temp:
+                    at = {**fixed, 1: i}
+                    coords = (idx[0][0],) + tuple(idx[a][at[a]] for a in range(1, d)) + (zero,) * (3 - d)
+                    return lb.op(vty, "vload_row", (im, *coords))
+                parts = [row(i) for i in range(n)]
+            else:
+                parts = [level(axis - 1, {**fixed, axis: i}) for i in range(n)]
+            return lb.op(vty, "vdott", (ws[axis - 1], *parts))
+
+        return lb.op(REAL, "vdot", (ws[d - 1], level(d - 1, {})))
 
     def vpoly(self, lanes: list[list[Fraction]], x: ir.Temp, lb: LowBuilder) -> ir.Temp:
         """Horner evaluation of one polynomial per lane as one short-vector value
