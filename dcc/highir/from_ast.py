@@ -603,6 +603,9 @@ class Translator:
                 gctx.env[d.name] = slot
                 if d.init is not None:
                     self.write_slot(slot, self.expr(d.init, ginit, gctx), ginit, gctx)
+            elif isinstance(d, A.GlobalBlock) and d.kind == "initialize":
+                # 2.0 `initialize { ... }`: part of global initialisation, where it stands
+                self.stmt(d.body, ginit, gctx)
         strand = p.strands[0] if p.strands else None
         init = p.initially
         if strand is None or init is None:
@@ -613,9 +616,14 @@ class Translator:
         if "NewStrands" in p.props:
             funcs.append(self.strand_new(strand))
         self.plan_outlining(strand)
+        start = strand.method("start")
+        if start is not None:
+            raise unsupported(start.span, "a strand 'start' method")
         for m in ("update", "stabilize"):
             funcs.append(self.method(strand, m))
         for gb in (d for d in p.decls if isinstance(d, A.GlobalBlock)):
+            if gb.kind == "initialize":
+                continue
             if gb.kind != "update":
                 raise unsupported(gb.span, f"a global {gb.kind} block")
             funcs.append(self.global_block(gb))
@@ -663,7 +671,7 @@ class Translator:
 
     def init_state(self, strand: A.StrandDecl, args: list[ir.Temp], b: ir.Builder, ctx: Ctx) -> None:
         """Parameters read by methods become state; then the state initialisers, in order."""
-        used_in_methods = _names_used(tuple(m.body for m in strand.methods))
+        used_in_methods = _names_used(tuple(m.body for m in strand.methods if m.name != "initialize"))
         for p, a in zip(strand.params, args):
             if p.name in used_in_methods:
                 slot = self.state.setdefault(p.name, ir.Slot("state", p.name, p.ty))
@@ -674,6 +682,9 @@ class Translator:
             ctx.env[sd.name] = slot
             if sd.init is not None:
                 self.write_slot(slot, self.expr(sd.init, b, ctx), b, ctx)
+        init_block = strand.method("initialize")  # 2.0: runs after the state initialisers
+        if init_block is not None:
+            self.stmt(init_block.body, b, ctx)
 
     def global_block(self, gb: A.GlobalBlock) -> ir.Func:
         """The global update block: runs after every superstep; may assign globals

@@ -1,0 +1,76 @@
+"""2.0 programs end to end: the global `initialize { }` block and the strand
+`initialize { }` block run where the original runs them (values computed by hand
+below); constructs the back end lacks are refused with a diagnostic, never ignored."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.e2e.conftest import dcc
+
+INIT = """#version 2.0
+const int N = 4;
+input real a = 2;
+real g = 1;
+initialize { g = 5 * a; if (a > 3) { g = -g; } }
+real h = g + 1;
+strand S(int i) {
+  output real o = 0;
+  real p = 1;
+  output int k = i;
+  initialize {
+    o = real(i) + h;
+    if (i % 2 == 1) { p = 10; k = -i; }
+  }
+  update { o = o * p; stabilize; }
+}
+create_array { S(i) | i in 0..N-1 }
+"""
+
+
+def expected(a: float) -> tuple[np.ndarray, np.ndarray]:
+    g = 5 * a
+    g = -g if a > 3 else g
+    h = g + 1
+    o = np.array([(i + h) * (10 if i % 2 else 1) for i in range(4)])
+    k = np.array([-i if i % 2 else i for i in range(4)])
+    return o, k
+
+
+@pytest.mark.parametrize("a", [2.0, 1.0, 4.5])
+def test_initialize_blocks(compile_program, a) -> None:
+    exe = compile_program(INIT, "init", double=True)
+    exe.run("-a", a, "-o-o", "o.nrrd", "-o-k", "k.nrrd")
+    o, k = expected(a)
+    np.testing.assert_array_equal(exe.output("o.nrrd"), o)
+    np.testing.assert_array_equal(exe.output("k.nrrd"), k)
+
+
+def test_initialize_block_of_a_collection_and_new_strands(compile_program) -> None:
+    """A strand made by `new` runs the initialize block too."""
+    src = """#version 2.0
+strand P(int i) {
+  output int v = 0;
+  initialize { v = 100 * i; }
+  update { if (i < 3) { new P(i + 1); } stabilize; }
+}
+create_collection { P(i) | i in 0..0 }
+"""
+    exe = compile_program(src, "coll")
+    exe.run("-o", "v.nrrd")
+    assert sorted(exe.output("v.nrrd").tolist()) == [0, 100, 200, 300]
+
+
+@pytest.mark.parametrize("what, text", [
+    ("a strand 'start' method", "  start { o = 1; }\n"),
+    ("a global start block", None),
+])
+def test_unsupported_blocks_are_refused(tmp_path, what, text) -> None:
+    body = "strand S(int i) {\n  output real o = 0;\n" + (text or "") + "  update { stabilize; }\n}\n"
+    tail = "start { }\n" if text is None else ""
+    src = tmp_path / "p.diderot"
+    src.write_text("#version 2.0\n" + body + tail + "create_array { S(i) | i in 0..1 }\n")
+    r = dcc(src, "-o", tmp_path / "p")
+    assert r.returncode == 1 and f"{what} is not supported" in r.stderr, r.stderr
+    assert "p.diderot:" in r.stderr and "Traceback" not in r.stderr
