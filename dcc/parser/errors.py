@@ -152,7 +152,22 @@ def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> Co
     span = Span(tok.line, tok.column, tok.end_line or tok.line,
                 tok.end_column or tok.column + max(1, len(tok.value)))
     msg = f"expected {expected}{ctx}, found {_show_token(tok)}"
+    prev = _previous_end(stack)
+    if expected.startswith("';'") and prev is not None and prev.line < tok.line:
+        # a ';' missing at the end of a line: point just after its last token, as clang does
+        span = prev
+        msg = f"expected {expected}{ctx} (found {_show_token(tok)} on line {tok.line})"
     return CompileError(Diagnostic(span, msg, "error", "E002"))
+
+
+def _previous_end(stack: list) -> Span | None:
+    """The one-column span just after the last thing the parser has consumed."""
+    for v in reversed(stack):
+        sp = getattr(v, "span", None) if not isinstance(v, Token) else Span(
+            v.line, v.column, v.end_line or v.line, v.end_column or v.column + len(v.value))
+        if sp is not None and sp.line:
+            return Span(sp.end_line, sp.end_col, sp.end_line, sp.end_col + 1)
+    return None
 
 
 def _offset(text: str, line: int, col: int) -> int:

@@ -178,9 +178,12 @@ def walk_children(n):
 
 
 @pytest.mark.parametrize("src, line, col, msg", [
-    ("input real x\nreal y = 1;", 2, 1, "expected ';' or '=' after input declaration, found 'real'"),
-    ("strand S(int i) { output real o = 0\n update { } }", 2, 2,
-     "expected ';' after declaration, found 'update'"),
+    ("input real x\nreal y = 1;", 1, 13,
+     "expected ';' or '=' after input declaration (found 'real' on line 2)"),
+    ("strand S(int i) { output real o = 0\n update { } }", 1, 36,
+     "expected ';' after declaration (found 'update' on line 2)"),
+    ("real x = f(1,\n 2)\nreal y;", 2, 4, "expected ';' (found 'real' on line 3)"),
+    ("real x = 1 real y;", 1, 12, "expected ';' after declaration, found 'real'"),
     ("real y = (1 + 2;", 1, 16, "expected ')'"),
     ("real y = 1 +;", 1, 13, "expected an expression"),
     ('real y = "abc;', 1, 10, "unterminated string literal"),
