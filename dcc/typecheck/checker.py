@@ -69,6 +69,7 @@ class Checker(ExprChecker):
         self.defining = ""
         self.kernel_alias: dict[str, str] = {}
         self.new_spans: list[Span] = []
+        self.die_spans: list[Span] = []      # `die` (and global `die`): not in a grid program
 
     # ------------------------------------------------------------ types
 
@@ -142,10 +143,15 @@ class Checker(ExprChecker):
         for i in inits[1:]:
             self.error(i.span, "only one 'initially' is allowed")
         if inits and inits[0].kind == "array":
+            grid, coll = (("create_array { ... }", "create_collection { ... }")
+                          if self.prog.version == "2.0" else ("initially [ ... ]", "initially { ... }"))
             for sp in self.new_spans:
                 self.error(sp, "'new' needs a strand collection: this program creates its strands as "
-                               "a grid ('initially [ ... ]'), whose shape is fixed; use "
-                               "'initially { ... }'")
+                               f"a grid ('{grid}'), whose shape is fixed; use '{coll}'")
+            for sp in self.die_spans:
+                self.error(sp, "'die' needs a strand collection: this program creates its strands as "
+                               f"a grid ('{grid}'), where every strand has its place in the output; "
+                               f"use '{coll}'")
         blocks: dict[str, A.GlobalBlock] = {}
         for g in (d for d in decls if isinstance(d, A.GlobalBlock)):
             if g.kind in blocks:
@@ -469,6 +475,8 @@ class Checker(ExprChecker):
         return s
 
     def s_Die(self, s: A.Die) -> A.Stmt:
+        if self.in_global_update() or self.in_update():
+            self.die_spans.append(Span(s.span.line, s.span.col, s.span.line, s.span.col + 3))
         if self.in_global_update():
             self.props.add("KillAll")
         elif self.in_update():
