@@ -91,6 +91,9 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     from dcc.ein.terms import clear_intern
     clear_intern()
     prog = run_phase("parse", timings, parse, text, opts.source)
+    if opts.consts:
+        from dcc.parser.consts import override_consts
+        prog = override_consts(prog, opts.consts)
     typed = run_phase("typecheck", timings, check, prog, src)
     check_int_literals(typed, 64 if opts.long_int else 32)
     res["typed"] = typed
@@ -142,6 +145,7 @@ def _quick_key(text: str, opts: Options) -> str:
     import os
     h.update(f"double={opts.double} long_int={opts.long_int} portable={opts.portable} "
              f"cc={os.environ.get('CC', 'cc')}".encode())
+    h.update(repr(opts.consts).encode())
     if not opts.portable:
         from dcc.codegen_c.build import cc, host_target
         h.update(host_target(cc())[1].encode())
@@ -175,6 +179,7 @@ def _remember(key: str, out: Path) -> None:
 
 def parse_args(argv: list[str]) -> Options:
     ap = argparse.ArgumentParser(prog="dcc", description="Compile a Diderot program to a native executable.")
+    ap.epilog = "--C<name>=<value>: the value of the program's 'const' global <name> (an expression)"
     ap.add_argument("source", help="the .diderot program")
     ap.add_argument("-o", "--output", help="executable to write (default: the program's stem)")
     ap.add_argument("--check", action="store_true", help="parse and type-check only")
@@ -198,6 +203,8 @@ def parse_args(argv: list[str]) -> Options:
                     help="build a library: -o DIR/prog writes DIR/prog.h, DIR/libprog.so and DIR/prog.json")
     ap.add_argument("--namespace", metavar="NAME", help="prefix of the library's C names (default: the file stem)")
     ap.add_argument("--json", action="store_true", help="print the program's JSON description (inputs, outputs)")
+    from dcc.parser.consts import split_const_flags
+    argv, consts = split_const_flags(argv)
     a = ap.parse_args(argv)
     if a.namespace is not None:
         from dcc.interface import namespace_error
@@ -217,7 +224,7 @@ def parse_args(argv: list[str]) -> Options:
                    use_cache=not (a.no_cache or a.stats), timings=a.timings or a.stats,
                    stats=a.stats, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after,
-                   library=a.library, namespace=a.namespace, json=a.json)
+                   library=a.library, namespace=a.namespace, json=a.json, consts=consts)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,3 +25,4 @@ class Options:
     library: bool = False            # --library: DIR/prog.h, DIR/libprog.so, DIR/prog.json
     namespace: str | None = None     # the library's C prefix (default: from the file stem)
     json: bool = False               # --json: print the program's JSON description
+    consts: tuple[tuple[str, str], ...] = ()  # --C<name>=<value>: values of `const` globals

@@ -18,6 +18,10 @@ PAPER, PAPER2 = ROOT / "programs" / "paper", ROOT / "programs" / "paper2"
 RES = 20
 
 
+def words(s: str) -> list[str]:
+    return s.split()
+
+
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
     d = tmp_path_factory.mktemp("paper2")
@@ -41,12 +45,12 @@ def inputs(tmp_path_factory):
 
 ARGS = {name: renderer_args(name, RES) for name in RENDERERS}
 ARGS |= {
-    "fig4": "-vol sphere.nrrd -ipos seeds.nrrd -v0 0.5 -rad 0.15 -eps 0.01".split(),
-    "appB": "-vol sphere.nrrd -ipos seeds.nrrd -isoval 0.5 -fStrTh 0.01 -tipd 0.1 -fsEps 0.05".split(),
-    "appD2": "-ipos pts.nrrd -rad 0.4".split(),
-    "appD3": ("-ipos pts.nrrd -edg edg.nrrd -tri tri.nrrd -img sphere.nrrd -crd 0.02 -drd 0.015 "
-              "-feat FEAT-ISO -camEye 3 2 1").split(),
-    "appD1": [], "appC": "-A A.nrrd -B B.nrrd".split(), "appC_hessian": "-A A.nrrd -B B.nrrd".split(),
+    "fig4": words("-vol sphere.nrrd -ipos seeds.nrrd -v0 0.5 -rad 0.15 -eps 0.01"),
+    "appB": words("-vol sphere.nrrd -ipos seeds.nrrd -isoval 0.5 -fStrTh 0.01 -tipd 0.1 -fsEps 0.05"),
+    "appD2": words("-ipos pts.nrrd -rad 0.4"),
+    "appD3": words("-ipos pts.nrrd -edg edg.nrrd -tri tri.nrrd -img sphere.nrrd -crd 0.02 -drd 0.015 "
+                   "-feat FEAT-ISO -camEye 3 2 1"),
+    "appD1": [], "appC": words("-A A.nrrd -B B.nrrd"), "appC_hessian": words("-A A.nrrd -B B.nrrd"),
 }
 PRINTERS = {"appD2", "appD3"}  # their results are what they print
 DOUBLE = {"fig4", "appB"}     # urnd() and the paper's step sizes want 64-bit reals (programs/paper/README)
