@@ -136,7 +136,7 @@ class Lowerer:
             case ir.Return(values=vs):
                 lb.emit(ir.Return(tuple(t for v in vs for t in env[v].elems)))
             case ir.Print(args=args):
-                lb.emit(ir.Print(tuple(t for a in args for t in self.print_items(env[a], lb))))
+                lb.emit(ir.Print(tuple(t for a in args for t in self.print_items(env[a], lb, a.ty))))
             case _:
                 raise InternalError(f"low: unexpected statement {s}")
 
@@ -202,14 +202,19 @@ class Lowerer:
             tables += inner[1]
         return tables
 
-    def print_items(self, v: LV, lb: LowBuilder) -> list[ir.Temp]:
-        """A tensor prints as [a,b,c] (nested for higher order)."""
+    def print_items(self, v: LV, lb: LowBuilder, ty: object = None) -> list[ir.Temp]:
+        """A tensor prints as [a,b,c] (nested for higher order), a fixed sequence as
+        {a,b,c} (of tensors: {[a,b],[c,d]})."""
         if not v.shape:
             return [v.elems[0]]
         out: list[ir.Temp] = []
+        seqs = 0                  # the outermost levels that are sequences
+        while isinstance(ty, SeqTy) and ty.n is not None:
+            seqs, ty = seqs + 1, ty.elem
 
         def rec(shape: tuple[int, ...], elems: tuple) -> None:
-            out.append(lb.const(STRING, "["))
+            seq = len(v.shape) - len(shape) < seqs
+            out.append(lb.const(STRING, "{" if seq else "["))
             step = len(elems) // shape[0]
             for i in range(shape[0]):
                 if i:
@@ -219,7 +224,7 @@ class Lowerer:
                     rec(shape[1:], part)
                 else:
                     out.append(part[0])
-            out.append(lb.const(STRING, "]"))
+            out.append(lb.const(STRING, "}" if seq else "]"))
         rec(v.shape, v.elems)
         return out
 
