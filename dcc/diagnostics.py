@@ -80,5 +80,10 @@ def error(span: Span, message: str, code: str = "") -> CompileError:
     return CompileError(Diagnostic(span, message, "error", code))
 
 
+class UsageError(Exception):
+    """A problem outside the program (a path that cannot be read or written, no C
+    compiler): the driver prints 'dcc: error: <message>' and exits 1."""
+
+
 class InternalError(Exception):
     """A compiler bug; the driver prints 'internal compiler error in phase X' and exits 2."""

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-from dcc.diagnostics import CompileError, InternalError, Source, render
+from dcc.diagnostics import CompileError, InternalError, Source, UsageError, render
 from dcc.options import Options
 
 T = TypeVar("T")
@@ -35,7 +35,7 @@ def run_phase(name: str, timings: dict[str, float], fn: Callable[..., T], *args)
     t0 = time.perf_counter()
     try:
         return fn(*args)
-    except CompileError:
+    except (CompileError, UsageError):
         raise
     except RecursionError as e:
         raise PhaseFailure(name, e) from e
@@ -68,7 +68,8 @@ def compile_program(opts: Options, timings: dict[str, float] | None = None) -> d
 
 
 def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
-    text = Path(opts.source).read_text(encoding="utf-8")
+    text = _read_source(opts.source)
+    _check_outputs(opts)
     src = Source(opts.source, text)
     res: dict = {"source": src}
     quick = (_quick_key(text, opts) if opts.output and opts.use_cache
@@ -126,7 +127,10 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     c_text = run_phase("c", timings, emit_module, low, Path(opts.source).name)
     res["c"] = c_text
     if opts.emit_c:
-        Path(opts.emit_c).write_text(c_text)
+        try:
+            Path(opts.emit_c).write_text(c_text)
+        except OSError as e:
+            raise UsageError(f"cannot write '{opts.emit_c}': {e.strerror or e}") from None
     if opts.output is None:
         return res
     res["cached"] = run_phase("build", timings, build_executable, c_text, Path(opts.output),
@@ -134,6 +138,37 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     if quick is not None:
         _remember(quick, Path(opts.output))
     return res
+
+
+def _read_source(path: str) -> str:
+    """The program's text (a UTF-8 byte-order mark dropped); a UsageError naming the
+    path when it cannot be read.  /dev/null reads as an empty program."""
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"cannot read '{path}': it is a directory")
+    try:
+        return p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise UsageError(f"cannot read '{path}': no such file") from None
+    except OSError as e:
+        raise UsageError(f"cannot read '{path}': {e.strerror or e}") from None
+
+
+def _check_outputs(opts: Options) -> None:
+    """Refuse, before any phase runs, an executable or C file that would replace the
+    source, that names a directory, or whose directory does not exist."""
+    import os
+    paths = [("", opts.emit_c)] + ([] if getattr(opts, "library", False) else [("", opts.output)])
+    for _, path in paths:
+        if path is None:
+            continue
+        p = Path(path)
+        if p.exists() and os.path.samefile(p, opts.source):
+            raise UsageError(f"cannot write '{path}': it is the source file")
+        if p.is_dir():
+            raise UsageError(f"cannot write '{path}': it is a directory")
+        if not p.parent.is_dir():
+            raise UsageError(f"cannot write '{path}': no such directory '{p.parent}'")
 
 
 def _quick_key(text: str, opts: Options) -> str:
@@ -144,7 +179,7 @@ def _quick_key(text: str, opts: Options) -> str:
     h = hashlib.sha256(text.encode())
     import os
     h.update(f"double={opts.double} long_int={opts.long_int} portable={opts.portable} "
-             f"cc={os.environ.get('CC', 'cc')}".encode())
+             f"cc={os.environ.get('CC', 'cc')} name={Path(opts.source).name}".encode())
     h.update(repr(opts.consts).encode())
     if not opts.portable:
         from dcc.codegen_c.build import cc, host_target
@@ -171,6 +206,8 @@ def _remember(key: str, out: Path) -> None:
     import shutil
 
     from dcc.codegen_c.build import cache_dir
+    if not out.is_file():        # streamed into a device or FIFO: nothing to copy back
+        return
     dst = cache_dir() / f"src-{key}"
     tmp = dst.with_name(dst.name + f".tmp{os.getpid()}")
     shutil.copy2(out, tmp)
@@ -232,11 +269,10 @@ def main(argv: list[str] | None = None) -> int:
     opts = parse_args(argv)
     timings: dict[str, float] = {}
     try:
-        src_path = Path(opts.source)
-        if not src_path.is_file():
-            print(f"dcc: error: cannot read '{opts.source}': no such file", file=sys.stderr)
-            return 1
         res = compile_program(opts, timings)
+    except UsageError as e:
+        print(f"dcc: error: {e}", file=sys.stderr)
+        return 1
     except CompileError as e:
         src = Source(opts.source, _read(opts.source))
         for d in e.diags:
@@ -283,7 +319,7 @@ def ir_stats(res: dict) -> str:
 
 def _read(path: str) -> str:
     try:
-        return Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError):
         return ""
 

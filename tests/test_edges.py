@@ -75,3 +75,232 @@ def test_nesting_beyond_the_limit_is_a_diagnostic(tmp_path):
     head = r.stderr.splitlines()[0]
     assert head.startswith(f"{src}:3:") and f"nested too deeply (more than {MAX_NESTING} levels)" in head
     assert r.stderr.splitlines()[2].strip().startswith("^")
+
+
+# ---- paths the compiler reads and writes ----
+
+SIMPLE = grid("real(i)")
+
+
+def test_output_that_is_the_source_is_refused(tmp_path):
+    src = tmp_path / "p.diderot"
+    src.write_text(SIMPLE)
+    (tmp_path / "link").symlink_to(src)
+    for out in (src, tmp_path / "link"):
+        r = dcc(src, "-o", out)
+        no_traceback(r)
+        assert r.returncode == 1
+        assert r.stderr.strip() == f"dcc: error: cannot write '{out}': it is the source file"
+        assert src.read_text() == SIMPLE
+    r = dcc(src, "--emit-c", src, "--stop-after", "c")
+    assert r.returncode == 1 and "it is the source file" in r.stderr and src.read_text() == SIMPLE
+
+
+def test_outputs_that_cannot_be_written(tmp_path):
+    src = tmp_path / "p.diderot"
+    src.write_text(SIMPLE)
+    cases = {("-o", tmp_path / "no/such/x"): f"no such directory '{tmp_path / 'no/such'}'",
+             ("-o", tmp_path): "it is a directory",
+             ("--emit-c", tmp_path / "no/x.c"): f"no such directory '{tmp_path / 'no'}'"}
+    for (flag, path), why in cases.items():
+        r = dcc(src, flag, path)
+        no_traceback(r)
+        assert r.returncode == 1, r.stderr
+        assert r.stderr.strip() == f"dcc: error: cannot write '{path}': {why}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.diderot"]
+
+
+def test_sources_that_cannot_be_read(tmp_path):
+    r = dcc("-o", tmp_path / "x", tmp_path)
+    assert r.returncode == 1 and r.stderr.strip() == f"dcc: error: cannot read '{tmp_path}': it is a directory"
+    r = dcc("--check", tmp_path / "none.diderot")
+    assert r.returncode == 1 and "no such file" in r.stderr
+    r = dcc("--check", "/dev/null")       # an empty program, not a missing file
+    no_traceback(r)
+    assert r.returncode == 1 and r.stderr.startswith("/dev/null:1:1: error: the program has no strand")
+
+
+def test_executable_into_a_fifo_and_through_a_symlink(tmp_path):
+    """Written into what is there (a FIFO gets the bytes and stays a FIFO); a link is
+    followed (the link stays, its target becomes the executable)."""
+    import os
+    import stat
+    import threading
+    src = tmp_path / "p.diderot"
+    src.write_text(SIMPLE)
+    assert dcc(src, "-o", tmp_path / "p").returncode == 0
+    target = tmp_path / "target"
+    target.write_text("old")
+    (tmp_path / "link").symlink_to(target)
+    r = dcc(src, "-o", tmp_path / "link")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "link").is_symlink() and target.read_bytes() == (tmp_path / "p").read_bytes()
+    assert run(tmp_path / "link", "-o", "l.nrrd").returncode == 0
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    r = dcc(src, "-o", fifo)
+    reader.join(60)
+    assert r.returncode == 0, r.stderr
+    assert got == [(tmp_path / "p").read_bytes()] and stat.S_ISFIFO(os.stat(fifo).st_mode)
+
+
+def test_byte_order_mark_is_ignored(tmp_path):
+    src = tmp_path / "bom.diderot"
+    src.write_bytes(b"\xef\xbb\xbf" + SIMPLE.encode())
+    assert list(compile_and_run(tmp_path, "\ufeff" + SIMPLE, "bom")) == [0, 1, 2, 3]
+    src.write_bytes(b"\xef\xbb\xbfreal x = true;\n" + SIMPLE.encode())
+    r = dcc("--check", src)
+    assert r.returncode == 1 and r.stderr.startswith(f"{src}:1:10: error: type mismatch")
+    assert r.stderr.splitlines()[1].strip() == "real x = true;"
+
+
+# ---- the C compiler ----
+
+def test_cc_with_words_is_split_as_a_shell_would(tmp_path):
+    """CC="wrapper gcc -DX" (as ccache is used): every compile goes through the
+    wrapper with the extra flag, and the program works."""
+    import os
+    import stat
+    log = tmp_path / "log"
+    wrap = tmp_path / "wrap"
+    wrap.write_text(f'#!/bin/sh\necho "$@" >> {log}\nexec "$@"\n')
+    wrap.chmod(wrap.stat().st_mode | stat.S_IXUSR)
+    src = tmp_path / "p.diderot"
+    src.write_text(SIMPLE)
+    env = dict(os.environ, CC=f"{wrap} cc -DDCC_TEST_FROM_CC=1", DCC_CACHE_DIR=str(tmp_path / "cache"))
+    r = dcc(src, "-o", tmp_path / "p", env=env)
+    assert r.returncode == 0, r.stderr
+    calls = log.read_text().splitlines()
+    assert any("prog.c" in c for c in calls) and any("world.c" in c for c in calls)
+    assert all(c.startswith("cc -DDCC_TEST_FROM_CC=1 ") for c in calls)
+    assert run(tmp_path / "p", "-o", "p.nrrd").returncode == 0
+
+
+def test_missing_c_compiler_is_said_clearly(tmp_path):
+    import os
+    src = tmp_path / "p.diderot"
+    src.write_text(SIMPLE)
+    r = dcc(src, "-o", tmp_path / "p", "--no-cache", env=dict(os.environ, CC="no-such-cc -O2"))
+    no_traceback(r)
+    assert r.returncode == 1
+    assert r.stderr.strip() == ("dcc: error: no C compiler found: $CC is 'no-such-cc -O2', and 'no-such-cc' "
+                                "is not on the PATH (install gcc or clang, or set CC)")
+    assert not (tmp_path / "p").exists()
+
+
+# ---- names that reach C text, and the cache ----
+
+def test_trigraph_in_the_file_name(tmp_path):
+    src = tmp_path / "a??=b??!c??-.diderot"
+    src.write_text(SIMPLE)
+    r = dcc(src, "-o", tmp_path / "tri")
+    assert r.returncode == 0, r.stderr
+    h = run(tmp_path / "tri", "-h")
+    assert h.returncode == 0 and "compiled by dcc from a??=b??!c??-.diderot" in h.stdout
+
+
+def test_source_cache_tells_files_apart_by_name(tmp_path):
+    text = grid("real(i) + 0.25")       # the same text under two names, compiled with the cache
+    for name in ("first", "second"):
+        (tmp_path / f"{name}.diderot").write_text(text)
+        assert dcc(tmp_path / f"{name}.diderot", "-o", tmp_path / name).returncode == 0
+    for name in ("first", "second"):
+        assert f"compiled by dcc from {name}.diderot" in run(tmp_path / name, "-h").stdout
+
+
+# ---- integers: C's results, overflow and division by zero are errors ----
+
+def c_div(a: int, b: int) -> int:
+    q = abs(a) // abs(b)
+    return q if (a < 0) == (b < 0) else -q
+
+
+@pytest.mark.parametrize("expr, message", [
+    ("7 / 0", "integer division by zero: 7 / 0"),
+    ("7 % (2 - 2)", "integer division by zero: 7 % 0"),
+    ("2147483647 + 1", "integer overflow: 2147483647 + 1 = 2147483648 does not fit in a 32-bit int"),
+    ("-2147483647 - 2", "integer overflow: -2147483647 - 2 = -2147483649 does not fit in a 32-bit int"),
+    ("65536 * 65536", "integer overflow: 65536 * 65536 = 4294967296 does not fit in a 32-bit int"),
+    ("(-2147483647 - 1) / -1", "integer overflow: -2147483648 / -1 = 2147483648 does not fit"),
+    ("|-2147483647 - 1|", "integer overflow: abs(-2147483648) = 2147483648 does not fit"),
+])
+def test_constant_int_errors_are_diagnosed(tmp_path, expr, message):
+    src = tmp_path / "c.diderot"
+    src.write_text(grid(f"i + ({expr})", "int"))
+    r = dcc(src, "-o", tmp_path / "c")
+    no_traceback(r)
+    assert r.returncode == 1
+    head, line, caret = r.stderr.splitlines()[:3]
+    assert head.startswith(f"{src}:3:20: error: {message}")
+    assert line.strip().startswith("update { o = i + (") and caret.strip().startswith("^~")
+    assert not (tmp_path / "c").exists()
+
+
+def test_constant_ints_that_fit_compile_to_c_results(tmp_path):
+    """-7 / 2 = -3 and -7 % 3 = -1 (truncation, as C); 64-bit constants with --long-int."""
+    got = compile_and_run(tmp_path, grid("i + (-7 / 2) * 100 + 10 * (-7 % 3) + (-2147483647 - 1) % -1", "int"))
+    assert list(got) == [i - 300 - 10 for i in range(4)]
+    src = tmp_path / "l.diderot"
+    src.write_text(grid("i + 2147483647 * 4", "int"))
+    assert dcc(src, "-o", tmp_path / "l", "--long-int").returncode == 0
+    assert run(tmp_path / "l", "-o", "l.nrrd").returncode == 0
+    assert list(nrrd.read(str(tmp_path / "l.nrrd"))[0]) == [i + 2147483647 * 4 for i in range(4)]
+
+
+INTS = """input int a = 0;
+input int b = 1;
+strand s(int i) {
+  output int q = 0;
+  output int r = 0;
+  output int p = 0;
+  output int n = 0;
+  update { q = (a + i) / b; r = (a - i) % b; p = a * (i + 1); n = -|a - i|; stabilize; }
+}
+initially [ s(i) | i in 0..3 ];
+"""
+OUTS = ("-o-q", "q.nrrd", "-o-r", "r.nrrd", "-o-p", "p.nrrd", "-o-n", "n.nrrd")
+
+
+@pytest.fixture(scope="module")
+def ints_ubsan(tmp_path_factory):
+    """INTS built with UBSan (the runtime too), every finding fatal."""
+    import os
+    d = tmp_path_factory.mktemp("ints")
+    (d / "ints.diderot").write_text(INTS)
+    env = dict(os.environ, CC="cc -fsanitize=undefined -fno-sanitize-recover=all",
+               DCC_CACHE_DIR=str(d / "cache"))
+    r = dcc(d / "ints.diderot", "-o", d / "ints", env=env)
+    assert r.returncode == 0, r.stderr
+    return d / "ints"
+
+
+@pytest.mark.parametrize("a, b", [(-7, 2), (7, -2), (-1000003, 7), (1000003, -13), (0, -5), (536870911, 3),
+                                  (-536870912, -1)])
+def test_run_time_ints_follow_c(ints_ubsan, a, b):
+    r = run(ints_ubsan, "-a", a, "-b", b, *OUTS)
+    assert r.returncode == 0 and "runtime error" not in r.stderr, r.stderr
+    out = {k: list(nrrd.read(str(ints_ubsan.parent / f"{k}.nrrd"))[0]) for k in "qrpn"}
+    rng = range(4)
+    assert out["q"] == [c_div(a + i, b) for i in rng]
+    assert out["r"] == [(a - i) - b * c_div(a - i, b) for i in rng]
+    assert out["p"] == [a * (i + 1) for i in rng]
+    assert out["n"] == [-abs(a - i) for i in rng]
+
+
+@pytest.mark.parametrize("a, b, strand, what", [
+    (5, 0, 0, "8:16: integer division by zero in 5 / 0"),
+    (2147483647, 1, 1, "8:16: integer overflow in 2147483647 + 1"),
+    (-2147483648, -1, 0, "8:16: integer overflow in -2147483648 / -1"),
+    (3, 0, 0, "8:16: integer division by zero in 3 / 0"),
+    (-2147483647, 1, 1, "8:50: integer overflow in -2147483647 * 2"),
+])
+def test_run_time_int_errors_are_reported(ints_ubsan, a, b, strand, what):
+    for f in "qrpn":
+        (ints_ubsan.parent / f"{f}.nrrd").unlink(missing_ok=True)
+    r = run(ints_ubsan, "-a", a, "-b", b, *OUTS)
+    assert r.returncode == 1 and "runtime error" not in r.stderr
+    assert r.stderr.strip() == f"{ints_ubsan}: error in strand {strand} (update, superstep 0): ints.diderot:{what}"
+    assert not any((ints_ubsan.parent / f"{f}.nrrd").exists() for f in "qrpn")

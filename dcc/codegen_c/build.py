@@ -12,13 +12,14 @@ import functools
 import hashlib
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from dcc.diagnostics import InternalError
+from dcc.diagnostics import InternalError, UsageError
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "runtime"
@@ -30,7 +31,22 @@ LIBS = ["-lz", "-lm", "-pthread"]
 
 
 def cc() -> str:
-    return os.environ.get("CC", "cc")
+    return os.environ.get("CC") or "cc"
+
+
+def cc_command(compiler: str) -> list[str]:
+    """The words of a compiler command ($CC), split as a shell would ("ccache gcc",
+    "gcc -fsanitize=address"); a UsageError when the program it names is not found."""
+    try:
+        words = shlex.split(compiler)
+    except ValueError as e:
+        raise UsageError(f"cannot split the C compiler command '{compiler}': {e}") from None
+    if not words or shutil.which(words[0]) is None:
+        where = "$CC is" if os.environ.get("CC") else "the default C compiler is"
+        raise UsageError(f"no C compiler found: {where} '{compiler}', and "
+                         f"'{words[0] if words else compiler}' is not on the PATH "
+                         "(install gcc or clang, or set CC)")
+    return words
 
 
 def cache_dir() -> Path:
@@ -46,9 +62,9 @@ def host_target(compiler: str) -> tuple[tuple[str, ...], str]:
     different CPUs never hands one the other's code), or ((), "") when the compiler
     does not accept -march=native (then the code is portable)."""
     try:
-        r = subprocess.run([compiler, "-march=native", "-###", "-x", "c", "-c", os.devnull, "-o", os.devnull],
+        r = subprocess.run([*cc_command(compiler), "-march=native", "-###", "-x", "c", "-c", os.devnull, "-o", os.devnull],
                            capture_output=True, text=True, timeout=60, check=False)
-    except (OSError, subprocess.SubprocessError):
+    except (OSError, subprocess.SubprocessError, UsageError):
         return (), ""
     if r.returncode != 0 or "warning" in r.stderr:
         return (), ""
@@ -93,7 +109,8 @@ def runtime_hash(fl: list[str]) -> str:
 
 
 def _run(cmd: list[str], what: str) -> None:
-    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    """Runs a compiler command whose first word is $CC as given (split here)."""
+    r = subprocess.run([*cc_command(cmd[0]), *cmd[1:]], capture_output=True, text=True, check=False)
     if r.returncode != 0 or (r.stderr.strip() and "warning" in r.stderr):
         raise InternalError(f"C compiler failed on {what}:\n{r.stderr.strip()}")
 
@@ -136,7 +153,21 @@ def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = Tru
 
 
 def _install(src: Path, out: Path) -> None:
-    out = Path(out)
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    shutil.copy2(src, tmp)
-    os.replace(tmp, out)
+    """Copies src to out: atomically (a temporary file renamed over it) when out is
+    new or a regular file, after following symbolic links (the link stays); streamed
+    into anything else (/dev/null, a FIFO), which is never replaced.  A UsageError
+    'cannot write' when that fails."""
+    real = Path(os.path.realpath(out))
+    tmp = real.with_name(f".{real.name}.tmp{os.getpid()}")
+    try:
+        if real.is_dir():
+            raise IsADirectoryError(21, "it is a directory")
+        if real.exists() and not real.is_file():
+            with open(src, "rb") as f, open(real, "wb") as g:
+                shutil.copyfileobj(f, g)
+            return
+        shutil.copy2(src, tmp)
+        os.replace(tmp, real)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise UsageError(f"cannot write '{out}': {e.strerror or e}") from None

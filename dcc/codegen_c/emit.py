@@ -48,6 +48,8 @@ BINOPS = {
     "beq": "==", "bne": "!=", "and": "&&", "or": "||",
 }
 MATH1 = {"rsqrt": "sqrt", "rabs": "fabs"}
+# the program's int arithmetic, with a "site" attribute: checked (runtime/include/dcc/intops.h)
+CHECKED_INT_OPS = frozenset({"iadd", "isub", "imul", "idiv", "imod", "ineg", "iabs"})
 
 
 def ctype(ty: object) -> str:
@@ -162,7 +164,7 @@ def real_lit(v: float, cty: str = "dcc_real") -> str:
 def c_string(s: str) -> str:
     out = []
     for ch in s:
-        if ch in '"\\':
+        if ch in '"\\?':       # \? so that no ??= (or other trigraph) reaches the C compiler
             out.append("\\" + ch)
         elif ch == "\n":
             out.append("\\n")
@@ -353,6 +355,8 @@ class FuncEmitter:
     def expr(self, s: ir.Let) -> str:
         a = [self.name(x) for x in s.args]
         op = s.op
+        if op in CHECKED_INT_OPS and s.attr("site") is not None:   # dcc/intops.h
+            return f"dcc_{op}_ck(X, {c_string(str(s.attr('site')))}, {', '.join(a)})"
         if op in BINOPS:
             return f"{a[0]} {BINOPS[op]} {a[1]}"
         match op:

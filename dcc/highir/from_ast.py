@@ -49,6 +49,9 @@ from dcc.types import (
 
 Fact = tuple[int, str, int]  # (position temp id, image name, kernel support)
 # properties that need bulk-synchronous supersteps (reference-semantics §5.1)
+# int operations the program writes: C's results, checked for overflow and division by
+# zero at run time (a Let with a "site" attribute; runtime/include/dcc/intops.h)
+CHECKED_INT_OPS = frozenset({"iadd", "isub", "imul", "idiv", "imod", "ineg", "iabs"})
 BSP_PROPS = frozenset({"NewStrands", "StrandCommunication", "GlobalUpdate", "GlobalReduce", "NeedsBSP"})
 
 
@@ -275,7 +278,9 @@ class Translator:
                 return self.ein(b, "fn1", args, attrs, e.ty, ctx, e.span)
             return b.let(e.ty, "fn1", tuple(args), tuple(sorted(attrs.items())))
         if op in self.SCALAR_OPS:
-            return b.let(e.ty, op, tuple(args), tuple(sorted(attrs.items())))
+            # int arithmetic is checked at run time (overflow, division by zero): its site names it
+            site = (("site", self.site(e.span)),) if op in CHECKED_INT_OPS else ()
+            return b.let(e.ty, op, tuple(args), tuple(sorted(attrs.items())) + site)
         if op in self.TENSOR_OPS:
             return self.ein(b, op, args, attrs, e.ty, ctx, e.span)
         raise unsupported(e.span, f"operator '{op}'")
@@ -504,7 +509,7 @@ class Translator:
             return b.let(BOOL, "and" if red == "all" else "or", (a, v))
         if a.ty == INT:
             op = {"sum": "iadd", "product": "imul", "max": "imax", "min": "imin"}[red]
-            return b.let(INT, op, (a, v))
+            return b.let(INT, op, (a, v), (("site", self.site(span)),) if op in CHECKED_INT_OPS else ())
         if red in ("max", "min"):
             return b.let(REAL, "fn2", (a, v), (("fn", red),))
         return self.ein(b, "mul" if red == "product" else "add", [a, v], {}, REAL, ctx, span)

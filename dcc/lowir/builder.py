@@ -110,7 +110,9 @@ class LowBuilder:
                 return a
             case "iadd", (a, b) if self.is_const(b, 0) and b not in () and type(c.get(b)) is int:
                 return a
-            case ("iadd" | "isub" | "imul"), (a, b) if a in c and b in c:
+            case ("iadd" | "isub" | "imul"), (a, b) if (
+                    a in c and b in c and -2**31 <= INT_FOLD[op](c[a], c[b]) < 2**31):
+                # a result beyond 32 bits is left to the run-time check (or to 64-bit ints)
                 return self.int(INT_FOLD[op](c[a], c[b]))
             case ("ilt" | "ile" | "igt" | "ige" | "ieq" | "ine"), (a, b) if (
                     type(c.get(a)) is int and type(c.get(b)) is int):

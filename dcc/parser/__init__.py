@@ -69,6 +69,7 @@ def _reserved(tok: Token) -> Token:
 def parse(text: str, path: str = "<input>") -> A.Program:
     """The surface AST of `text`; a CompileError (carrying `.source`) on a syntax error."""
     parser = _get_parser()
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark is not part of the program
     try:
         prog = parser.parse(text)
     except UnexpectedInput as e:

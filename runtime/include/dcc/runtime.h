@@ -222,5 +222,6 @@ double dcc_cpu_time(void);
 #include "dcc/kdtree.h"
 #include "dcc/world.h"
 #include "dcc/probe.h"
+#include "dcc/intops.h"
 
 #endif /* DCC_RUNTIME_H */
