@@ -9,6 +9,7 @@ message.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import replace
 
@@ -38,6 +39,7 @@ _VERBS = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "tak
           ":": "take the double-dot product (:) of", "×": "take the cross product (×) of",
           "⊛": "convolve", "&&": "apply '&&' to", "||": "apply '||' to"}
 _STRAND_SETS = ("all", "active", "stable")
+_SEQ_DIM = re.compile(r"(?<=[\w\]}])\{(\d*)\}")  # the {n} of a type printed as real{n}
 
 
 def show(ty: object) -> str:
@@ -77,6 +79,8 @@ class ExprChecker:
     # ------------------------------------------------------------ plumbing
 
     def error(self, span: Span, msg: str, code: str = "E100") -> None:
+        if self.prog.version == "2.0":  # sequence types as a 2.0 program spells them: real[3]
+            msg = _SEQ_DIM.sub(r"[\1]", msg)
         d = Diagnostic(span, msg, "error", code)
         if d not in self.diags:
             self.diags.append(d)

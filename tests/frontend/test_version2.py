@@ -169,3 +169,14 @@ def test_paper2_is_up_to_date() -> None:
     r = subprocess.run([sys.executable, str(PAPER2 / "convert.py"), "--check",
                         *map(str, PROGRAMS)], capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
+
+
+def test_diagnostics_spell_types_in_the_programs_syntax() -> None:
+    """A 2.0 program's messages write sequence types as 2.0 does (real[3], vec3[2][])."""
+    body = "real{3} xs = {1, 2, 3};\nvec3{2}{} ys = 1;\n"
+    for v, want in ((1, ("real{3}", "int{3}", "vec3{2}{}")), (2, ("real[3]", "int[3]", "vec3[2][]"))):
+        src = program(body if v == 1 else body.replace("{3}", "[3]").replace("{2}{}", "[2][]"), v=v)
+        with pytest.raises(CompileError) as info:
+            check(parse(src), src)
+        text = " ".join(d.message for d in info.value.diags)
+        assert all(w in text for w in want), text
