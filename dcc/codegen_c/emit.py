@@ -248,7 +248,7 @@ class FuncEmitter:
                     nc, ln = int(s.attr("nc")), int(s.attr("len"))
                     src, w = (self.name(a) for a in s.args)
                     fn = "dcc_sepdot_wide" if d.ty[0] == "warray" else "dcc_sepdot"
-                    return [C.Line(f"{fn}({src}, {w}, {nc}, {ln}, {d.ty[1] // nc}, {t});")]
+                    return [C.Line(f"{fn}({src}, {w}, {d.ty[1]}, {ln}, {t});")]
                 if op == "awiden":
                     t = self.declare(d, "double", d.ty[1])
                     return [C.Line(f"for (int k = 0; k < {d.ty[1]}; k++) {t}[k] = (double){self.name(s.args[0])}[k];")]
@@ -530,18 +530,18 @@ PRELUDE = [
     *VECTOR_PRELUDE,
     "/* dcc_sepdot (dcc/probe.h) in double, for probes that feed wide formulas */",
     "static __attribute__((noinline, unused)) void dcc_sepdot_wide(const double *restrict in, "
-    "const double *restrict w, int nc, int len,",
-    "                                   int outer, double *restrict out)",
+    "const double *restrict w, int m, int len,",
+    "                                   double *restrict out)",
     "{",
-    "    for (int o = 0; o < outer; o++) {",
-    "        const double *p = in + (size_t)o * (size_t)len * (size_t)nc;",
-    "        for (int c = 0; c < nc; c++) {",
-    "            double acc = w[0] * p[c];",
-    "            for (int i = 1; i < len; i++) {",
-    "                double t = w[i] * p[(size_t)i * (size_t)nc + (size_t)c];",
-    "                acc = acc + t;",
-    "            }",
-    "            out[(size_t)o * (size_t)nc + (size_t)c] = acc;",
+    "    const double w0 = w[0];",
+    "    for (int j = 0; j < m; j++)",
+    "        out[j] = w0 * in[j];",
+    "    for (int i = 1; i < len; i++) {",
+    "        const double wi = w[i];",
+    "        const double *p = in + (size_t)i * (size_t)m;",
+    "        for (int j = 0; j < m; j++) {",
+    "            double t = wi * p[j];",
+    "            out[j] = out[j] + t;",
     "        }",
     "    }",
     "}",

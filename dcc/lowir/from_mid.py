@@ -526,9 +526,10 @@ class Lowerer:
     def load_nbhd_array(self, im: ir.Temp, n: LV, sup: int, ctl: str, ncomp: int, d: int,
                         shape: tuple, lb: LowBuilder) -> LV:
         """A large neighbourhood ((2s)^d voxels of ncomp values, more than
-        ARRAY_PROBE_MIN) is one array, filled by a loop in C: layout [z][y][x][c],
-        as in the image.  Its separable sums are loops too (sep_sum_array); the
-        scalar elements exist only for other uses (and are dead otherwise)."""
+        ARRAY_PROBE_MIN) is one array, filled by a loop in C: layout [x][y][z][c]
+        (x slowest, dcc/probe.h).  Its separable sums are loops too
+        (sep_sum_array); the scalar elements exist only for other uses (and are
+        dead otherwise)."""
         w = 2 * sup
         corner = tuple(lb.iadd(n.elems[a], lb.int(1 - sup)) for a in range(d))
         arr = lb.op(("rarray", ncomp * w ** d), "nbhd_load", (im, *corner),
@@ -537,7 +538,7 @@ class Lowerer:
         for c in range(ncomp):
             for lanes in product(range(w), repeat=d):
                 flat = 0
-                for a in reversed(range(d)):
+                for a in range(d):
                     flat = flat * w + lanes[a]
                 elems.append(lb.op(REAL, "aget", (arr,), (("i", flat * ncomp + c),)))
         lv = LV(shape + (w,) * d, tuple(elems))
@@ -545,10 +546,11 @@ class Lowerer:
         return lv
 
     def sep_sum_array(self, args: list[LV], lb: LowBuilder, wide: bool = False) -> LV:
-        """Σ_z w_z Σ_y w_y Σ_x w_x V[z][y][x][c] as d array reductions, each over the
-        fastest spatial axis (x, then y, then z), summed left to right like the
-        scalar unrolling; partial arrays are hash-consed, so F, ∇F, ∇⊗∇F ... at one
-        position share the reductions over x (and y) of each derivative order."""
+        """Σ_z w_z Σ_y w_y Σ_x w_x V[x][y][z][c] as d array reductions, each over the
+        slowest axis left (x, then y, then z: contiguous vectors of outputs), summed
+        left to right like the scalar unrolling; partial arrays are hash-consed, so
+        F, ∇F, ∇⊗∇F ... at one position share the reductions over x (and y) of each
+        derivative order."""
         cur, nc, w, d = self.nbhd_arr[args[0]]
         count = nc * w ** d
         kind, self.rty = ("warray", WREAL) if wide else ("rarray", REAL)

@@ -1,10 +1,12 @@
 /* dcc/probe.h - loop kernels for large probe neighbourhoods (generated code).
  *
  * A probe of an image with a (2s)^d neighbourhood of nc-valued voxels loads
- * the neighbourhood into an array laid out [z][y][x][c], as in the image, and
- * evaluates the separable sum  sum_z w_z sum_y w_y sum_x w_x V[z][y][x][c]  as
- * d reductions over the fastest spatial axis.  Each reduction sums left to
- * right, w[0]*v[0] + w[1]*v[1] + ..., the order of dcc's unrolled scalar code.
+ * the neighbourhood into an array laid out [x][y][z][c] (x slowest), and
+ * evaluates the separable sum  sum_z w_z sum_y w_y sum_x w_x V[x][y][z][c]  as
+ * d reductions, each over the slowest axis left (x, then y, then z): every
+ * output element is one contiguous-stride sum, so the loops run on whole
+ * vectors of elements.  Each element's sum is left to right,
+ * w[0]*v[0] + w[1]*v[1] + ..., the order of dcc's unrolled scalar code.
  * Included at the end of dcc/runtime.h (which defines dcc_real and dcc_image).
  */
 #ifndef DCC_PROBE_H
@@ -29,7 +31,7 @@ static inline int dcc_ctl_index(int ctl, int i, int size)
 }
 
 /* The w^d neighbourhood (w <= 8) whose lowest corner is (c0, c1, c2) (unused
- * axes 0) into out[w^d * nc], laid out [z][y][x][c]. */
+ * axes 0) into out[w^d * nc], laid out [x][y][z][c]. */
 static __attribute__((noinline, unused)) void dcc_load_nbhd(const dcc_image *restrict img, int d, int w, int nc, int ctl,
                                  int c0, int c1, int c2, dcc_real *restrict out)
 {
@@ -44,25 +46,28 @@ static __attribute__((noinline, unused)) void dcc_load_nbhd(const dcc_image *res
   for (int z = 0; z < wz; z++)
     for (int y = 0; y < wy; y++) {
       const dcc_real *row = img->data + (size_t)iz[z] * sz + (size_t)iy[y] * sy;
-      for (int x = 0; x < w; x++)
+      for (int x = 0; x < w; x++) {
+        dcc_real *o = out + ((size_t)(x * wy + y) * (size_t)wz + (size_t)z) * (size_t)nc;
         for (int c = 0; c < nc; c++)
-          *out++ = row[(size_t)ix[x] * (size_t)nc + (size_t)c];
+          o[c] = row[(size_t)ix[x] * (size_t)nc + (size_t)c];
+      }
     }
 }
 
-/* out[o][c] = sum_i w[i] * in[o][i][c] for o < outer, c < nc, i < len. */
-static __attribute__((noinline, unused)) void dcc_sepdot(const dcc_real *restrict in, const dcc_real *restrict w, int nc, int len,
-                              int outer, dcc_real *restrict out)
+/* out[j] = sum_i w[i] * in[i][j] for j < m, i < len (the reduction over the
+ * slowest axis of in[len][m]), each sum left to right. */
+static __attribute__((noinline, unused)) void dcc_sepdot(const dcc_real *restrict in, const dcc_real *restrict w, int m,
+                              int len, dcc_real *restrict out)
 {
-  for (int o = 0; o < outer; o++) {
-    const dcc_real *p = in + (size_t)o * (size_t)len * (size_t)nc;
-    for (int c = 0; c < nc; c++) {
-      dcc_real acc = w[0] * p[c];
-      for (int i = 1; i < len; i++) {
-        dcc_real t = w[i] * p[(size_t)i * (size_t)nc + (size_t)c];
-        acc = acc + t;
-      }
-      out[(size_t)o * (size_t)nc + (size_t)c] = acc;
+  const dcc_real w0 = w[0];
+  for (int j = 0; j < m; j++)
+    out[j] = w0 * in[j];
+  for (int i = 1; i < len; i++) {
+    const dcc_real wi = w[i];
+    const dcc_real *p = in + (size_t)i * (size_t)m;
+    for (int j = 0; j < m; j++) {
+      dcc_real t = wi * p[j];
+      out[j] = out[j] + t;
     }
   }
 }
