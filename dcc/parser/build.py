@@ -41,6 +41,39 @@ class Marker:
     value: object = None
 
 
+@dataclass(frozen=True, slots=True)
+class SeqIterator:
+    """`x in seq` in a strand-creation comprehension: the strands of seq's elements, in order."""
+
+    span: Span
+    var: str
+    seq: A.Expr
+
+    @property
+    def index(self) -> str:
+        return f"{self.var}__index"  # the hidden index (a name programs do not use)
+
+    def iterator(self) -> A.Iterator:
+        s = self.seq.span
+        length = A.Call(s, A.Var(s, "length"), (self.seq,))
+        return A.Iterator(self.span, self.index, A.IntLit(s, 0),
+                          A.BinOp(s, "-", length, A.IntLit(s, 1)))
+
+
+def _subst(node: object, name: str, by: A.Expr) -> object:
+    """`node` with the free occurrences of variable `name` replaced by `by`."""
+    if isinstance(node, A.Var):
+        return by if node.name == name else node
+    if isinstance(node, A.Comprehension) and node.var == name:
+        return replace(node, domain=_subst(node.domain, name, by))
+    if isinstance(node, tuple):
+        return tuple(_subst(x, name, by) for x in node)
+    if type(node).__module__ != "dcc.ast":
+        return node
+    changes = {f: _subst(getattr(node, f), name, by) for f in node.__slots__ if f != "span"}
+    return replace(node, **changes)
+
+
 def tspan(t: Token) -> Span:
     return Span(t.line, t.column, t.end_line, t.end_column)
 
@@ -174,6 +207,11 @@ class AstBuilder(Transformer):
     def _initially(self, kind: str, c: list) -> A.Initially:
         strand, args = next(x for x in c if isinstance(x, tuple))
         iters = next(x.items for x in c if isinstance(x, Items))
+        for it in iters:  # `x in seq` (2.0): x is seq{i} for a hidden index i in 0..length(seq)-1
+            if isinstance(it, SeqIterator):
+                args = tuple(_subst(a, it.var, A.SeqIndex(it.seq.span, it.seq, A.Var(it.span, it.index)))
+                             for a in args)
+        iters = tuple(x.iterator() if isinstance(x, SeqIterator) else x for x in iters)
         return A.Initially(cover(c), kind, strand, args, iters)
 
     def initially_array(self, c: list) -> A.Initially:
@@ -190,6 +228,9 @@ class AstBuilder(Transformer):
 
     def iterator(self, c: list) -> A.Iterator:
         return A.Iterator(cover(c), c[0].value, c[2], c[4])
+
+    def seq_iterator(self, c: list) -> SeqIterator:
+        return SeqIterator(cover(c), c[0].value, c[2])
 
     def global_block(self, c: list) -> A.GlobalBlock:
         return A.GlobalBlock(cover(c), _BLOCK_KINDS[c[0].value], c[1])

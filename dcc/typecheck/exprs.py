@@ -107,6 +107,11 @@ class ExprChecker:
         if (isinstance(t, SeqTy) and isinstance(target, SeqTy) and target.n is None
                 and t.n is not None and t.elem == target.elem):
             return e  # fixed -> dynamic sequence
+        if (isinstance(e, A.SeqCons) and isinstance(t, SeqTy) and isinstance(target, SeqTy)
+                and t.n is not None and target.n in (None, t.n)):
+            elems = [self.coerce(x, target.elem) for x in e.elems]  # {i, j} as real[2]: element-wise
+            if all(x is not None for x in elems):
+                return self.coerce(replace(e, elems=tuple(elems), ty=SeqTy(target.elem, t.n)), target)
         return None
 
     def typed(self, e: A.Expr, target: Type | ErrTy, msg: Callable[[object], str]) -> A.Expr:

@@ -74,3 +74,37 @@ def test_unsupported_blocks_are_refused(tmp_path, what, text) -> None:
     r = dcc(src, "-o", tmp_path / "p")
     assert r.returncode == 1 and f"{what} is not supported" in r.stderr, r.stderr
     assert "p.diderot:" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_create_collection_over_a_sequence(compile_program) -> None:
+    """`P(ip, 7) | ip in ipos`: one strand per element of the input sequence, in order."""
+    import nrrd
+    src = """#version 2.0
+input vec2[] ipos ("initial positions");
+input real s = 2;
+strand P (vec2 p0, int k) {
+  output vec2 pos = s * p0 + [real(k), 0];
+  update { stabilize; }
+}
+create_collection { P(ip, 7) | ip in ipos }
+"""
+    exe = compile_program(src, "seqit", double=True)
+    p = np.array([[1, 2], [3, 4], [5, 6.5], [-1, 0.25]])
+    nrrd.write(str(exe.workdir / "ipos.nrrd"), np.asfortranarray(p.T), {"kinds": ["2-vector", "list"]},
+               index_order="F")
+    exe.run("-ipos", "ipos.nrrd", "-s", 0.5, "-o", "pos.nrrd")
+    np.testing.assert_array_equal(exe.output("pos.nrrd"), 0.5 * p + [7, 0])
+
+
+def test_sequence_of_ints_as_reals(compile_program) -> None:
+    src = """#version 2.0
+strand S(int i) {
+  int k = 2;
+  output real[3] st = {i, k, 0.5};
+  update { st = {k * i, i, i + k}; stabilize; }
+}
+create_array { S(i) | i in 0..2 }
+"""
+    exe = compile_program(src, "seqint")
+    exe.run("-o", "st.nrrd")
+    np.testing.assert_array_equal(exe.output("st.nrrd"), [[2 * i, i, i + 2] for i in range(3)])

@@ -15,6 +15,7 @@ from dcc import ast as A
 from dcc.diagnostics import CompileError, Span
 from dcc.parser import parse
 from dcc.typecheck import check
+from dcc.types import REAL
 
 PAPER2 = ROOT / "programs" / "paper2"
 
@@ -173,10 +174,37 @@ def test_paper2_is_up_to_date() -> None:
 
 def test_diagnostics_spell_types_in_the_programs_syntax() -> None:
     """A 2.0 program's messages write sequence types as 2.0 does (real[3], vec3[2][])."""
-    body = "real{3} xs = {1, 2, 3};\nvec3{2}{} ys = 1;\n"
-    for v, want in ((1, ("real{3}", "int{3}", "vec3{2}{}")), (2, ("real[3]", "int[3]", "vec3[2][]"))):
+    body = "real{3} xs = {true, false, true};\nvec3{2}{} ys = 1;\n"
+    for v, want in ((1, ("real{3}", "bool{3}", "vec3{2}{}")), (2, ("real[3]", "bool[3]", "vec3[2][]"))):
         src = program(body if v == 1 else body.replace("{3}", "[3]").replace("{2}{}", "[2][]"), v=v)
         with pytest.raises(CompileError) as info:
             check(parse(src), src)
         text = " ".join(d.message for d in info.value.diags)
         assert all(w in text for w in want), text
+
+
+def test_creation_over_a_sequence() -> None:
+    """`S(x) | x in seq` is `S(seq{i}) | i in 0..length(seq)-1` (an index the program
+    cannot name), with x free in the arguments but not under a comprehension binding x."""
+    head = "input real{} xs;\nstrand S(real a, real b) {\n  output real o = a + b;\n  update { stabilize; }\n}\n"
+    v1 = head + "initially { S(xs{x__index}, 2 * xs{x__index}) | x__index in 0..length(xs)-1 };\n"
+    v2 = ("#version 2.0\n" + head.replace("real{}", "real[]")
+          + "create_collection { S(x, 2 * x) | x in xs }\n")
+    same(v1, v2)
+    shadow = v2.replace("S(x, 2 * x)", "S(x, sum { x | x in {1.0, 2.0} })")
+    t = check(parse(shadow), shadow)
+    red = t.initially.args[1]
+    assert isinstance(red, A.Comprehension) and isinstance(red.body, A.Var) and red.body.name == "x"
+
+
+def test_sequence_literal_coerces_its_ints() -> None:
+    """`real[3] s = {i, k, 0.5}` with int i, k (the original's steps example does this)."""
+    src = program("int k = 2;\nreal[3] s = {k, 1, 0.5};\nreal[] d = {k, 3};\n", v=2)
+    t = check(parse(src), src)
+    s = t.decls[1].init
+    assert str(s.ty) == "real{3}" and [e.ty == REAL for e in s.elems] == [True] * 3
+    assert isinstance(s.elems[0], A.Prim) and s.elems[0].op == "int2real"
+    assert str(t.decls[2].init.ty) == "real{2}"
+    bad = program("real[2] s = {1, 2, 3};\n", v=2)
+    with pytest.raises(CompileError, match=r"expected real\[2\] but got int\[3\]"):
+        check(parse(bad), bad)
