@@ -74,6 +74,12 @@ def _subst(node: object, name: str, by: A.Expr) -> object:
     return replace(node, **changes)
 
 
+def dim(t: Token) -> int | str:
+    """A size in a type, `identity[d]` or `zeros[...]`: an int, or the name of an int
+    constant (2.0), which dcc.parser.consts.resolve_dims replaces by its value."""
+    return int(t) if t.type == "INT" else t.value
+
+
 def tspan(t: Token) -> Span:
     return Span(t.line, t.column, t.end_line, t.end_column)
 
@@ -248,13 +254,13 @@ class AstBuilder(Transformer):
         return t
 
     def image_type(self, c: list) -> A.TypeExpr:
-        return A.TypeExpr(cover(c), "image", c[4].value, dim=int(c[2]))
+        return A.TypeExpr(cover(c), "image", c[4].value, dim=dim(c[2]))
 
     def field_type(self, c: list) -> A.TypeExpr:
-        return A.TypeExpr(cover(c), "field", c[6].value, k=int(c[2]), dim=int(c[4]))
+        return A.TypeExpr(cover(c), "field", c[6].value, k=int(c[2]), dim=dim(c[4]))
 
     def field_type_inf(self, c: list) -> A.TypeExpr:
-        return A.TypeExpr(cover(c), "field", c[4].value, k=None, dim=int(c[2]))
+        return A.TypeExpr(cover(c), "field", c[4].value, k=None, dim=dim(c[2]))
 
     def kernel_type(self, c: list) -> A.TypeExpr:
         return A.TypeExpr(cover(c), "kernel", (), k=int(c[2]))
@@ -273,10 +279,10 @@ class AstBuilder(Transformer):
         return A.TypeExpr(tspan(c[0]), c[0].value)
 
     def shape(self, c: list) -> Marker:
-        return Marker(cover(c), "shape", tuple(int(x) for x in c if x.type == "INT"))
+        return Marker(cover(c), "shape", tuple(dim(x) for x in c if x.type in ("INT", "NAME")))
 
     def seq_dim(self, c: list) -> Marker:
-        n = int(c[1]) if len(c) == 3 else None
+        n = dim(c[1]) if len(c) == 3 else None
         return Marker(cover(c), "seq", n)
 
     # ---------------------------------------------------------------- statements
@@ -385,6 +391,8 @@ class AstBuilder(Transformer):
                 return A.RealLit(span, math.nan, "nan")
             return A.TensorCons(span, tuple(build(shape[1:]) for _ in range(shape[0])))
 
+        if any(isinstance(d, str) for d in c[1].value):
+            raise error(c[1].span, "the sizes of 'nan[...]' must be int literals")
         return build(c[1].value)
 
     def paren(self, c: list) -> A.Expr:
@@ -400,7 +408,7 @@ class AstBuilder(Transformer):
         return A.Norm(cover(c), c[1])
 
     def identity(self, c: list) -> A.Identity:
-        return A.Identity(cover(c), int(c[2]))
+        return A.Identity(cover(c), dim(c[2]))
 
     def zeros(self, c: list) -> A.Zeros:
         return A.Zeros(cover(c), c[1].value)

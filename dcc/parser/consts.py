@@ -19,7 +19,7 @@ from dataclasses import replace
 from dcc import ast as A
 from dcc.diagnostics import CompileError, Diagnostic, Span
 
-__all__ = ["override_consts", "split_const_flags"]
+__all__ = ["override_consts", "resolve_dims", "split_const_flags"]
 
 _FLAG = re.compile(r"--C([A-Za-z_\u0370-\u03ff][A-Za-z0-9_'\u0370-\u03ff]*)=(.*)", re.DOTALL)
 
@@ -81,6 +81,76 @@ def override_consts(prog: A.Program, consts: tuple[tuple[str, str], ...]) -> A.P
     for name, text in want.items():
         diags.append(Diagnostic(end if prog.span.line else Span(1, 1, 1, 2),
                                 f"--C{name}={text}: the program has no constant '{name}'", "error", "E003"))
+    if diags:
+        raise CompileError(diags)
+    return replace(prog, decls=tuple(decls))
+
+
+def _int_value(e: A.Expr, known: dict[str, int]) -> int | None:
+    """The value of an int constant expression, or None."""
+    match e:
+        case A.IntLit(value=v):
+            return v
+        case A.Var(name=n):
+            return known.get(n)
+        case A.UnaryOp(op="-", arg=a):
+            v = _int_value(a, known)
+            return None if v is None else -v
+        case A.BinOp(op=op, left=l, right=r) if op in ("+", "-", "*", "/", "%"):
+            a, b = _int_value(l, known), _int_value(r, known)
+            if a is None or b is None or (op in ("/", "%") and b == 0):
+                return None
+            if op in ("/", "%"):  # C: the quotient truncates toward zero
+                q = abs(a) // abs(b) * (1 if (a < 0) == (b < 0) else -1)
+                return q if op == "/" else a - q * b
+            return {"+": a + b, "-": a - b, "*": a * b}[op]
+    return None
+
+
+def resolve_dims(prog: A.Program) -> A.Program:
+    known: dict[str, int] = {}
+    others: set[str] = set()         # names that are declared but not int constants
+    diags: list[Diagnostic] = []
+
+    def size(d: object, span: Span) -> object:
+        if not isinstance(d, str):
+            return d
+        if d in known:
+            return known[d]
+        why = ("is not an int constant" if d in others else "is not declared (before this use)")
+        diags.append(Diagnostic(span, f"size '{d}' {why}: a size is an int literal or the name of "
+                                      "a 'const int' with a constant value", "error", "E003"))
+        return 2
+
+    def fix(node: object) -> object:
+        if isinstance(node, tuple):
+            return tuple(fix(x) for x in node)
+        if type(node).__module__ != "dcc.ast":
+            return node
+        changes = {f: fix(getattr(node, f)) for f in node.__slots__ if f != "span"}
+        if isinstance(node, A.TypeExpr):
+            if changes["shape"] is not None:
+                changes["shape"] = tuple(size(d, node.span) for d in changes["shape"])
+            changes["dim"] = size(changes["dim"], node.span)
+            if node.seq is not None and node.seq[1] is not None:
+                changes["seq"] = (node.seq[0], size(node.seq[1], node.span))
+        elif isinstance(node, A.Zeros):
+            changes["shape"] = tuple(size(d, node.span) for d in changes["shape"])
+        elif isinstance(node, A.Identity):
+            changes["dim"] = size(changes["dim"], node.span)
+        return replace(node, **changes)
+
+    decls = []
+    for d in prog.decls:
+        d = fix(d)
+        if isinstance(d, A.GlobalDecl | A.InputDecl | A.FuncDecl):
+            v = (_int_value(d.init, known) if isinstance(d, A.GlobalDecl) and d.is_const
+                 and d.type.name == "int" and d.type.seq is None and d.init is not None else None)
+            if v is None:
+                others.add(d.name)
+            else:
+                known[d.name] = v
+        decls.append(d)
     if diags:
         raise CompileError(diags)
     return replace(prog, decls=tuple(decls))

@@ -14,6 +14,7 @@ from pathlib import Path
 from dcc import ast as A
 from dcc.diagnostics import CompileError, Source
 from dcc.parser import parse
+from dcc.parser.consts import resolve_dims
 from dcc.typecheck.checker import Checker
 
 __all__ = ["check", "check_file"]
@@ -21,7 +22,7 @@ __all__ = ["check", "check_file"]
 
 def check(prog: A.Program, src: Source | str | None = None) -> A.Program:
     try:
-        return Checker(prog).run()
+        return Checker(resolve_dims(prog)).run()  # const names in sizes first (2.0)
     except CompileError as err:
         if isinstance(src, Source):
             err.source = src  # type: ignore[attr-defined]

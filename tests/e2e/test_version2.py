@@ -108,3 +108,22 @@ create_array { S(i) | i in 0..2 }
     exe = compile_program(src, "seqint")
     exe.run("-o", "st.nrrd")
     np.testing.assert_array_equal(exe.output("st.nrrd"), [[2 * i, i, i + 2] for i in range(3)])
+
+
+def test_constants_as_sizes_end_to_end(compile_program) -> None:
+    src = """#version 2.0
+const int D = 3;
+const int N = D + 1;
+real[N] xs = {1.0, 2, 3, 4};
+tensor[D,D] M = 2 * identity[D] + zeros[D,D];
+strand S(int i) {
+  output tensor[D] o = M•[1, 2, real(i)];
+  output real s = xs[N-1-i];
+  update { stabilize; }
+}
+create_array { S(i) | i in 0..N-1 }
+"""
+    exe = compile_program(src, "dims")
+    exe.run("-o-o", "o.nrrd", "-o-s", "s.nrrd")
+    np.testing.assert_array_equal(exe.output("o.nrrd"), [[2, 4, 2 * i] for i in range(4)])
+    np.testing.assert_array_equal(exe.output("s.nrrd"), [4, 3, 2, 1])

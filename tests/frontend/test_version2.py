@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import subprocess
 import sys
 
@@ -208,3 +209,46 @@ def test_sequence_literal_coerces_its_ints() -> None:
     bad = program("real[2] s = {1, 2, 3};\n", v=2)
     with pytest.raises(CompileError, match=r"expected real\[2\] but got int\[3\]"):
         check(parse(bad), bad)
+
+
+DIMS = """#version 2.0
+const int D = 3;
+const int N = D*2 - (7 / 2) + (-7 % 4) + 4;
+input image(D)[D] img;
+field#1(D)[D] F = ctmr ⊛ img;
+real[N] xs = {1.0, 2, 3, 4};
+tensor[D,D] M = identity[D] + zeros[D,D];
+strand S(int i) {
+  output tensor[D] o = M•[1, 2, 3];
+  output real s = xs[N-1];
+  update { stabilize; }
+}
+create_array { S(i) | i in 0..N-1 }
+"""
+
+
+def test_constants_as_sizes() -> None:
+    """A const int's name stands for its value in sizes: N = 6 - 3 + (-3) + 4 = 4 (C's / and %)."""
+    lit = (DIMS.replace("image(D)[D]", "image(3)[3]").replace("field#1(D)[D]", "field#1(3)[3]")
+           .replace("real[N]", "real[4]").replace("tensor[D,D]", "tensor[3,3]")
+           .replace("identity[D] + zeros[D,D]", "identity[3] + zeros[3,3]")
+           .replace("tensor[D] o", "tensor[3] o"))
+    assert "[D" not in lit and "(D)" not in lit
+    bad = DIMS.replace("real[N] xs = {1.0, 2, 3, 4}", "real[N] xs = {1.0, 2}")
+    with pytest.raises(CompileError, match=r"expected real\[4\] but got real\[2\]"):
+        check(parse(bad), bad)
+    good = DIMS.replace("D*2 - (7 / 2) + (-7 % 4) + 2", "D*2 - (7 / 2) + (-7 % 4) + 4")
+    assert strip(check(parse(good), good)) == strip(check(parse(lit), lit))
+
+
+@pytest.mark.parametrize("edit, msg", [
+    (("const int D = 3;", "int D = 3;"), "size 'D' is not an int constant"),
+    (("const int D = 3;", "const real D = 3;"), "size 'D' is not an int constant"),
+    (("const int D = 3;", "input int D = 3;"), "size 'D' is not an int constant"),
+    (("tensor[D,D] M", "tensor[Q,D] M"), "size 'Q' is not declared"),
+    (("identity[D] + zeros[D,D]", "nan[D,D]"), "the sizes of 'nan[...]' must be int literals"),
+])
+def test_bad_sizes(edit, msg) -> None:
+    src = DIMS.replace(*edit)
+    with pytest.raises(CompileError, match=re.escape(msg)):
+        check(parse(src), src)
