@@ -126,7 +126,8 @@ def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> Co
             return CompileError(Diagnostic(span, "unterminated string literal", "error", "E001"))
         hint = ""
         if ch == "@":
-            hint = " ('@' is not a Diderot operator here: use ⊛, ⊗ or •)"
+            hint = (" ('@' is not a Diderot operator here: use ⊛, ⊗ or •; the 2.0 sequence "
+                    "concatenation '@' is not supported by dcc yet)")
         return CompileError(Diagnostic(span, f"unexpected character '{ch}'{hint}", "error", "E001"))
     assert isinstance(e, UnexpectedToken)
     tok = e.token
