@@ -138,10 +138,11 @@ class Checker(ExprChecker):
             self.error(self.end_span(), "the program has no strand definition")
         for s in strands[1:]:
             self.error(s.span, "only one strand definition is allowed")
+        create = "'create_array' or 'create_collection'" if self.prog.version == "2.0" else "'initially'"
         if not inits and strands:
-            self.error(self.end_span(), "the program has no 'initially' (strand creation)")
+            self.error(self.end_span(), f"the program has no {create} (strand creation)")
         for i in inits[1:]:
-            self.error(i.span, "only one 'initially' is allowed")
+            self.error(i.span, f"only one {create} is allowed")
         if inits and inits[0].kind == "array":
             grid, coll = (("create_array { ... }", "create_collection { ... }")
                           if self.prog.version == "2.0" else ("initially [ ... ]", "initially { ... }"))
