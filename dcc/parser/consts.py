@@ -123,11 +123,16 @@ def resolve_dims(prog: A.Program) -> A.Program:
         return 2
 
     def fix(node: object) -> object:
+        """`node` with its sizes resolved (the same object when none is a name)."""
         if isinstance(node, tuple):
-            return tuple(fix(x) for x in node)
+            out = tuple(fix(x) for x in node)
+            return node if all(a is b for a, b in zip(out, node)) else out
         if type(node).__module__ != "dcc.ast":
             return node
         changes = {f: fix(getattr(node, f)) for f in node.__slots__ if f != "span"}
+        if not isinstance(node, A.TypeExpr | A.Zeros | A.Identity) and all(
+                v is getattr(node, f) for f, v in changes.items()):
+            return node
         if isinstance(node, A.TypeExpr):
             if changes["shape"] is not None:
                 changes["shape"] = tuple(size(d, node.span) for d in changes["shape"])
