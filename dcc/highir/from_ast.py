@@ -23,7 +23,7 @@ Expects the type checker's typed tree (dcc/ast.py, docs/design.md).  Produces a
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dcc import ast as A
@@ -624,9 +624,6 @@ class Translator:
         if "NewStrands" in p.props:
             funcs.append(self.strand_new(strand))
         self.plan_outlining(strand)
-        start = strand.method("start")
-        if start is not None:
-            raise unsupported(start.span, "a strand 'start' method")
         for m in ("update", "stabilize"):
             funcs.append(self.method(strand, m))
         for gb in (d for d in p.decls if isinstance(d, A.GlobalBlock)):
@@ -693,6 +690,9 @@ class Translator:
         init_block = strand.method("initialize")  # 2.0: runs after the state initialisers
         if init_block is not None:
             self.stmt(init_block.body, b, ctx)
+        if strand.method("start") is not None:
+            slot = self.state.setdefault(STARTED, ir.Slot("state", STARTED, BOOL))
+            self.write_slot(slot, self.const(b, BOOL, False), b, ctx)
 
     def global_block(self, gb: A.GlobalBlock) -> ir.Func:
         """The global update block: runs after every superstep; may assign globals
@@ -704,12 +704,31 @@ class Translator:
     def method(self, strand: A.StrandDecl, name: str) -> ir.Func:
         m = strand.method(name)
         b = ir.Builder(self.counter)
-        if m is None:
+        start = strand.method("start") if name == "update" else None
+        if m is None and start is None:
             return ir.Func(name, (), ())
         env = self.global_env()
         env.update(self.state)
-        self.stmt(m.body, b, Ctx(env, {}, outline=True))
+        body = m.body if m is not None else A.Block(start.span, ())
+        if start is not None:
+            body = replace(body, stmts=(_run_start_first(start),) + body.stmts)
+        self.stmt(body, b, Ctx(env, {}, outline=True))
         return ir.Func(name, (), b.body())
+
+
+STARTED = "dcc$started"  # hidden state: the strand's start method has run
+
+
+def _run_start_first(start: A.Method) -> A.Stmt:
+    """`if (!started) { started = true; <start> }`, put before the update method's body:
+    a strand runs its start method once, right before its first update and in the same
+    step (it neither counts against the step limit nor shows to neighbours before the
+    next superstep, as in the original).  stabilize/die in start end the step; the
+    checker allows no `continue` there."""
+    sp = start.span
+    flag = A.Var(sp, STARTED, "state", BOOL)
+    set_flag = A.Assign(sp, STARTED, "=", A.BoolLit(sp, True, BOOL))
+    return A.If(sp, A.Prim(sp, "not", (flag,), (), BOOL), A.Block(sp, (set_flag, start.body)), None)
 
 
 def _nodes(node: object):

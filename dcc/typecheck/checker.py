@@ -488,7 +488,7 @@ class Checker(ExprChecker):
         return s
 
     def s_Continue(self, s: A.Continue) -> A.Stmt:
-        if not (self.in_update() or self.in_global_update()):
+        if self.ctx.method != "update" or self.ctx.where not in ("method", "block"):
             self.error(s.span, "'continue' is only allowed in a strand's update method or the "
                                "global update block")
         return s

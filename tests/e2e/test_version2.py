@@ -62,18 +62,74 @@ create_collection { P(i) | i in 0..0 }
     assert sorted(exe.output("v.nrrd").tolist()) == [0, 100, 200, 300]
 
 
-@pytest.mark.parametrize("what, text", [
-    ("a strand 'start' method", "  start { o = 1; }\n"),
-    ("a global start block", None),
-])
-def test_unsupported_blocks_are_refused(tmp_path, what, text) -> None:
-    body = "strand S(int i) {\n  output real o = 0;\n" + (text or "") + "  update { stabilize; }\n}\n"
-    tail = "start { }\n" if text is None else ""
+def test_global_start_block_is_refused(tmp_path) -> None:
+    body = "strand S(int i) {\n  output real o = 0;\n  update { stabilize; }\n}\n"
     src = tmp_path / "p.diderot"
-    src.write_text("#version 2.0\n" + body + tail + "create_array { S(i) | i in 0..1 }\n")
+    src.write_text("#version 2.0\n" + body + "start { }\ncreate_array { S(i) | i in 0..1 }\n")
     r = dcc(src, "-o", tmp_path / "p")
-    assert r.returncode == 1 and f"{what} is not supported" in r.stderr, r.stderr
+    assert r.returncode == 1 and "a global start block is not supported" in r.stderr, r.stderr
     assert "p.diderot:" in r.stderr and "Traceback" not in r.stderr
+
+
+START = """#version 2.0
+strand S(int i) {
+  output real o = 0;
+  int n = 0;
+  start {
+    o = 10 * real(i);
+    if (i == 3) { stabilize; }
+    if (i == 4) { die; }
+  }
+  update {
+    n += 1;
+    o += 1;
+    if (n >= 2) { stabilize; }
+  }
+  stabilize { o = o + 0.5; }
+}
+create_collection { S(i) | i in 0..5 }
+"""
+
+
+@pytest.mark.parametrize("limit, want", [
+    (0, [2.5, 12.5, 22.5, 30.5, 52.5]),    # two updates, then the stabilize method
+    (1, [30.5]),                            # -l 1: one update after start; only 3 is stable
+    (2, [2.5, 12.5, 22.5, 30.5, 52.5]),    # start does not count against the limit
+])
+def test_strand_start_method(compile_program, limit, want) -> None:
+    """start runs once before the first update (its stabilize calls the stabilize
+    method, its die removes the strand), and is not a step of its own."""
+    exe = compile_program(START, "start")
+    exe.run("-o", "o.nrrd", *(["-l", limit] if limit else []))
+    np.testing.assert_array_equal(exe.output("o.nrrd"), want)
+
+
+def test_strand_start_in_supersteps(compile_program) -> None:
+    """With supersteps, what start sets is seen by the neighbours one superstep later
+    (in superstep 1 they see the initial state); strands made by `new` run start before
+    their first update too."""
+    src = """#version 2.0
+strand P(int i) {
+  vec2 pos = [real(i), 0];
+  real v = 0;
+  output real s1 = -1;
+  output real s2 = -1;
+  int n = 0;
+  start { v = 100 + real(i); }
+  update {
+    n += 1;
+    real seen = sum { Q.v | Q in sphere(1.5) };
+    if (n == 1) { s1 = seen; if (i == 3) { new P(9); } }
+    if (n == 2) { s2 = seen + v; stabilize; }
+  }
+}
+create_collection { P(i) | i in 0..3 }
+"""
+    exe = compile_program(src, "startbsp")
+    exe.run("-o-s1", "s1.nrrd", "-o-s2", "s2.nrrd")
+    # strand 9 (at x = 9) sees nobody; its own v comes from its start method
+    np.testing.assert_array_equal(exe.output("s1.nrrd"), [0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(exe.output("s2.nrrd"), [101 + 100, 202 + 101, 204 + 102, 102 + 103, 109])
 
 
 def test_create_collection_over_a_sequence(compile_program) -> None:
