@@ -304,3 +304,195 @@ def test_run_time_int_errors_are_reported(ints_ubsan, a, b, strand, what):
     assert r.returncode == 1 and "runtime error" not in r.stderr
     assert r.stderr.strip() == f"{ints_ubsan}: error in strand {strand} (update, superstep 0): ints.diderot:{what}"
     assert not any((ints_ubsan.parent / f"{f}.nrrd").exists() for f in "qrpn")
+
+
+# ---- executables: inputs, outputs, signals ----
+
+@pytest.fixture(scope="module")
+def exes(tmp_path_factory):
+    """fig2, a two-output grid, a program with real defaults (float and --double),
+    one with an empty grid and one whose output is large, in one directory."""
+    d = tmp_path_factory.mktemp("exes")
+    progs = {
+        "fig2": (ROOT / "programs/paper/fig2.diderot").read_text(),
+        "two": "strand s(int i) {\n  output real a = real(i);\n  output real b = 2.0*real(i);\n"
+               "  update { stabilize; }\n}\ninitially [ s(i) | i in 0..3 ];\n",
+        "defs": "input real step = 0.005;\ninput vec3 v = [0.1, 1.0/3.0, 1e-7];\n"
+                "strand s(int i) { output real o = step + v[0]; update { stabilize; } }\n"
+                "initially [ s(i) | i in 0..1 ];\n",
+        "empty": "input int n = 0;\nstrand s(int i, int j) {\n  output vec2 o = [0, 0];\n"
+                 "  update { o = [real(i), real(j)]; stabilize; }\n}\n"
+                 "initially [ s(i, j) | i in 0..n-1, j in 0..2 ];\n",
+        "big": "strand s(int i) {\n  output vec4 o = [0, 0, 0, 0];\n  update { o = [real(i), 1, 2, 3]; "
+               "stabilize; }\n}\ninitially [ s(i) | i in 0..(1 << 23) - 1 ];\n".replace("(1 << 23)", "8388608"),
+    }
+    for name, text in progs.items():
+        (d / f"{name}.diderot").write_text(text)
+        r = dcc(d / f"{name}.diderot", "-o", d / name)
+        assert r.returncode == 0, r.stderr
+    r = dcc(d / "defs.diderot", "-o", d / "defs_d", "--double")
+    assert r.returncode == 0, r.stderr
+    from dcc.data import synth
+    synth.write_nrrd(synth.sphere(), d / "vol.nrrd", encoding="raw")
+    return d
+
+
+FIG2 = ["-camEye", "5", "0", "0", "-camDepth", "6", "-camFOV", "20", "-rayStep", "0.05", "-thick", "0.1",
+        "-v0", "0.3", "-vol", "vol.nrrd"]
+
+
+def one_line(r: subprocess.CompletedProcess) -> str:
+    assert r.returncode == 1, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize("flag, values", [("-rayStep", ["nan"]), ("-thick", ["inf"]), ("-v0", ["-inf"]),
+                                          ("-camEye", ["1", "nan", "2"]), ("-rayStep", ["1e999"])])
+def test_real_inputs_refuse_nan_and_inf(exes, flag, values):
+    args = list(FIG2)
+    i = args.index(flag)
+    args[i + 1:i + 1 + len(values)] = values
+    bad = next(v for v in values if v not in ("1", "2"))
+    r = run(exes / "fig2", *args, "-imgRes", "4", "-o", "nan.nrrd")
+    assert one_line(r) == f"{exes / 'fig2'}: bad value '{bad}' for {flag} (expected a finite real)"
+    assert not (exes / "nan.nrrd").exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "4.0", "1e3", "3000000000", "four", ""])
+def test_sizes_must_be_ints(exes, value):
+    r = run(exes / "fig2", *FIG2, "-imgRes", value, "-o", "size.nrrd")
+    assert one_line(r) == f"{exes / 'fig2'}: bad value '{value}' for -imgRes (expected int)"
+    assert not (exes / "size.nrrd").exists()
+
+
+def test_worker_counts_zero_and_huge_give_the_same_image(exes):
+    """-n 0 is one worker per core; -n 10000 is capped (1024 workers); same pixels as -n 1."""
+    images = []
+    for n in ("1", "0", "10000"):
+        r = run(exes / "fig2", *FIG2, "-imgRes", "6", "-n", n, "-o", f"n{n}.nrrd")
+        assert r.returncode == 0, r.stderr
+        images.append((exes / f"n{n}.nrrd").read_bytes())
+    assert images[0] == images[1] == images[2]
+
+
+def test_help_shows_defaults_in_shortest_form(exes):
+    out = run(exes / "defs", "-h").stdout
+    assert "(default: 0.005)" in out and "(default: 0.1 0.33333334 1e-07)" in out
+    out = run(exes / "defs_d", "-h").stdout
+    assert "(default: 0.005)" in out and "(default: 0.1 0.3333333333333333 1e-07)" in out
+
+
+def test_output_dash_is_standard_output(exes):
+    r = subprocess.run([str(exes / "two"), "-o-a", "-", "-o-b", "b.nrrd"], cwd=exes, capture_output=True,
+                       check=False, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert not (exes / "-").exists()
+    assert run(exes / "two", "-o-a", "a.nrrd", "-o-b", "b.nrrd").returncode == 0
+    assert r.stdout == (exes / "a.nrrd").read_bytes()
+
+
+@pytest.mark.parametrize("a, b", [("x.nrrd", "x.nrrd"), ("x.nrrd", "./x.nrrd"), ("-", "-"),
+                                  ("sub/../x.nrrd", "x.nrrd")])
+def test_two_outputs_may_not_share_a_file(exes, a, b):
+    (exes / "sub").mkdir(exist_ok=True)
+    (exes / "x.nrrd").unlink(missing_ok=True)
+    r = run(exes / "two", "-o-a", a, "-o-b", b)
+    assert one_line(r) == f"{exes / 'two'}: outputs 'a' and 'b' are both written to '{b}'"
+    assert not (exes / "x.nrrd").exists()
+    assert run(exes / "two", "-o-a", "/dev/null", "-o-b", "/dev/null").returncode == 0
+
+
+def test_empty_grids_write_empty_outputs(exes):
+    r = run(exes / "empty", "-o", "e.nrrd")
+    assert r.returncode == 0, r.stderr
+    data, hdr = nrrd.read(str(exes / "e.nrrd"))
+    assert list(hdr["sizes"]) == [2, 3, 0] and data.size == 0
+    r = run(exes / "fig2", *FIG2, "-imgRes", "0", "-o", "e0.nrrd")
+    assert r.returncode == 0, r.stderr
+    data, hdr = nrrd.read(str(exes / "e0.nrrd"))
+    assert list(hdr["sizes"]) == [4, 0, 0] and data.size == 0
+
+
+def test_volume_header_claiming_petabytes_is_refused_before_allocating(exes):
+    """10 bytes of data claiming 10^15 floats (and 40 GB in gzip, under a 2 GB address
+    space limit): 'truncated' at once, not an allocation of the claim."""
+    import resource
+    for enc, payload, claim in (("raw", b"\0" * 10, (100000, 100000, 100000)),
+                                ("gzip", __import__("gzip").compress(b"\0" * 64), (1000, 1000, 10000))):
+        path = exes / f"huge-{enc}.nrrd"
+        path.write_bytes(b"NRRD0004\ntype: float\ndimension: 3\nsizes: %d %d %d\nencoding: %s\n"
+                         b"endian: little\n\n" % (*claim, enc.encode()) + payload)
+        args = list(FIG2)
+        args[args.index("-vol") + 1] = path.name
+
+        def cap():
+            resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
+        r = subprocess.run([str(exes / "fig2"), *args, "-imgRes", "4", "-o", "h.nrrd"], cwd=exes,
+                           capture_output=True, text=True, check=False, timeout=60, preexec_fn=cap)
+        n = claim[0] * claim[1] * claim[2]
+        assert one_line(r).startswith(f"{exes / 'fig2'}: input 'vol': '{path.name}' has truncated data: "
+                                      f"expected {n} values, but its {len(payload)} bytes of data hold at most")
+        assert not (exes / "h.nrrd").exists()
+
+
+def _leftovers(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir() if ".tmp-" in p.name)
+
+
+def test_file_size_limit_during_the_write_leaves_no_temporary(exes):
+    """SIGXFSZ (RLIMIT_FSIZE of 1 MB, a 128 MB output) ends the run mid-write: the
+    temporary file is removed, the previous output stays as it was."""
+    import resource
+    import signal
+    (exes / "big.nrrd").write_text("previous")
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
+    r = subprocess.run([str(exes / "big"), "-o", "big.nrrd"], cwd=exes, capture_output=True, check=False,
+                       timeout=120, preexec_fn=cap)
+    assert r.returncode == -signal.SIGXFSZ
+    assert _leftovers(exes) == [] and (exes / "big.nrrd").read_text() == "previous"
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_signal_during_the_write_leaves_no_temporary(exes, sig):
+    """The signal is sent as soon as the temporary file appears; whether it lands
+    during the write or after the rename, no temporary file is left."""
+    import os
+    import signal
+    import time
+    out = exes / f"sig-{sig}"
+    out.mkdir()
+    p = subprocess.Popen([str(exes / "big"), "-o", "big.nrrd"], cwd=out, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE)
+    while p.poll() is None and not _leftovers(out):
+        time.sleep(0.0005)
+    if p.poll() is None:
+        os.kill(p.pid, getattr(signal, sig))
+    rc = p.wait(timeout=120)
+    assert _leftovers(out) == []
+    assert rc in (-getattr(signal, sig), 0)
+    if rc != 0:
+        assert not (out / "big.nrrd").exists()
+
+
+# ---- strands that never stabilize ----
+
+def test_strands_that_only_die_or_run_to_the_limit_compile(tmp_path):
+    """No reachable `stabilize`: once an internal error (an unused dcc_strand_stabilize
+    warning in build).  A collection whose strands all die writes empty outputs;
+    strands stopped by -l hold the state of their last update."""
+    src = tmp_path / "dies.diderot"
+    src.write_text("strand s(int i) {\n  output real o = 0;\n  update { o = real(i); die; }\n}\n"
+                   "initially { s(i) | i in 0..3 };\n")
+    r = dcc(src, "-o", tmp_path / "dies")
+    assert r.returncode == 0, r.stderr
+    r = run(tmp_path / "dies", "-o", "dies.nrrd")
+    assert r.returncode == 0 and "no stable strands" in r.stderr
+    assert nrrd.read(str(tmp_path / "dies.nrrd"))[0].size == 0
+    got = compile_and_run(tmp_path, "strand s(int i) {\n  output real o = 0;\n"
+                          "  update { o += 1.0 + real(i); }\n}\ninitially [ s(i) | i in 0..3 ];\n",
+                          "limit", "-l", "5")
+    assert list(got) == [5.0 * (1 + i) for i in range(4)]

@@ -10,6 +10,7 @@
  * are collected from the following words until `count` are read or a word
  * is itself an option; a negative number is not an option.
  */
+#define _POSIX_C_SOURCE 200809L /* stat */
 #include "dcc/runtime.h"
 
 #include <errno.h>
@@ -18,6 +19,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 typedef enum { OPT_NONE, OPT_INPUT, OPT_OUTPUT, OPT_HELP, OPT_LIMIT, OPT_NWORKERS,
                OPT_VERBOSE, OPT_TIMING, OPT_PRINT, OPT_MAXSTRANDS } opt_kind;
@@ -145,7 +147,9 @@ static int parse_real(const char *s, dcc_real *out)
   char *end;
   errno = 0;
   double v = strtod(s, &end);
-  if (end == s || *end || (errno == ERANGE && isinf(v)) || (isinf((dcc_real)v) && !isinf(v)))
+  /* nan and inf are refused: no program can take them for a size, a step or a
+   * threshold (Fig. 2 with -rayStep nan would never end) */
+  if (end == s || *end || !isfinite(v) || isinf((dcc_real)v))
     return -1;
   *out = (dcc_real)v;
   return 0;
@@ -155,6 +159,18 @@ static const char *kind_name(dcc_arg_kind k)
 {
   static const char *const names[] = {"bool", "int", "real", "string", "file name"};
   return names[k];
+}
+
+/* The shortest decimal that reads back as x: 0.005, not 0.00499999989. */
+static void print_shortest(FILE *f, dcc_real x)
+{
+  char buf[40];
+  for (int digits = 1; digits <= 17; digits++) {
+    snprintf(buf, sizeof buf, "%.*g", digits, (double)x);
+    if ((dcc_real)strtod(buf, NULL) == x)
+      break;
+  }
+  fputs(buf, f);
 }
 
 /* Stores word as value k of input a. */
@@ -214,7 +230,8 @@ static int set_input(const parser *P, int *i, dcc_arg *a)
   for (int k = 0; k < want; k++) {
     const char *word = P->argv[*i + 1 + k];
     if (store_value(a, k, word))
-      return fail(P, "bad value '%s' for %s (expected %s)", word, P->argv[*i], kind_name(a->kind));
+      return fail(P, "bad value '%s' for %s (expected %s)", word, P->argv[*i],
+                  a->kind == DCC_ARG_REAL ? "a finite real" : kind_name(a->kind));
   }
   *i += want;
   a->is_set = 1;
@@ -260,7 +277,7 @@ static void print_values(FILE *f, const dcc_arg *a)
     switch (a->kind) {
     case DCC_ARG_BOOL: dcc_print_bool(f, ((const int32_t *)a->dest)[k]); break;
     case DCC_ARG_INT: dcc_print_int(f, ((const dcc_int *)a->dest)[k]); break;
-    case DCC_ARG_REAL: dcc_print_real(f, ((const dcc_real *)a->dest)[k]); break;
+    case DCC_ARG_REAL: print_shortest(f, ((const dcc_real *)a->dest)[k]); break;
     case DCC_ARG_STRING:
     case DCC_ARG_FILE: {
       const char *s = ((const char *const *)a->dest)[k];
@@ -345,6 +362,44 @@ static int check_required(const parser *P)
   return 0;
 }
 
+/* Whether the directory parts of paths a and b (up to their last '/') are one. */
+static int same_dir(const char *a, const char *b)
+{
+  char da[4096], db[4096];
+  const char *sa = strrchr(a, '/'), *sb = strrchr(b, '/');
+  snprintf(da, sizeof da, "%.*s", sa ? (int)(sa - a) + 1 : 1, sa ? a : ".");
+  snprintf(db, sizeof db, "%.*s", sb ? (int)(sb - b) + 1 : 1, sb ? b : ".");
+  struct stat x, y;
+  return stat(da, &x) == 0 && stat(db, &y) == 0 && x.st_dev == y.st_dev && x.st_ino == y.st_ino;
+}
+
+/* Two outputs may not name one regular file (the second would silently replace
+ * the first): the same name, the same existing file, or the same new name in
+ * the same directory.  Devices (/dev/null) may take several. */
+static int same_file(const char *a, const char *b)
+{
+  struct stat sa, sb;
+  int ea = stat(a, &sa) == 0, eb = stat(b, &sb) == 0;
+  if (strcmp(a, b) == 0)
+    return !ea || S_ISREG(sa.st_mode);
+  if (ea && eb)
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino && S_ISREG(sa.st_mode);
+  if (ea || eb)
+    return 0;
+  const char *na = strrchr(a, '/'), *nb = strrchr(b, '/');
+  return strcmp(na ? na + 1 : a, nb ? nb + 1 : b) == 0 && same_dir(a, b);
+}
+
+static int check_outputs(const parser *P)
+{
+  for (int i = 0; i < P->noutputs; i++)
+    for (int j = i + 1; j < P->noutputs; j++)
+      if (P->outputs[i].path && P->outputs[j].path && same_file(P->outputs[i].path, P->outputs[j].path))
+        return fail(P, "outputs '%s' and '%s' are both written to '%s'", P->outputs[i].name,
+                    P->outputs[j].name, P->outputs[j].path);
+  return 0;
+}
+
 static int handle_word(const parser *P, int *i, int *help)
 {
   const char *w = P->argv[*i];
@@ -387,5 +442,7 @@ int dcc_parse_args(int argc, char **argv, const char *prog, const char *summary,
     usage(&P, summary);
     return 1;
   }
-  return check_required(&P);
+  if (check_required(&P) || check_outputs(&P))
+    return -1;
+  return 0;
 }

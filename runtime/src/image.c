@@ -223,6 +223,8 @@ static int load_parsed(const nrrd_ctx *c, const nrrd_header *h, const unsigned c
   for (int j = 0; j < 3; j++)
     img->size[j] = j < dim ? (int)h->size[L.axis[j]] : 1;
   size_t count = nrrd_header_count(h);
+  if (nrrd_check_data_size(c, h, len))
+    return -1;
   img->data = malloc(count * sizeof(dcc_real));
   if (!img->data)
     return nrrd_fail_file(c, "is too large to load (%zu values)", count);

@@ -9,9 +9,11 @@
  * first.  Every field recorded here is validated; fields the loader does not
  * use (content, labels, units, measurement frame, ...) are skipped.
  */
+#define _POSIX_C_SOURCE 200809L /* stat */
 #include "nrrd_read.h"
 
 #include <errno.h>
+#include <sys/stat.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -541,6 +543,35 @@ static int check_fields(const nrrd_ctx *c, nrrd_header *h)
     if (h->kind[i] && h->kind[i]->size && (size_t)h->kind[i]->size != h->size[i])
       return nrrd_fail_file(c, "has axis %d of kind '%s' with size %zu (the kind needs %d)", i,
                             h->kind[i]->name, h->size[i], h->kind[i]->size);
+  return 0;
+}
+
+/* A header that claims far more samples than its data can hold fails here, before
+ * anything is allocated for them (a few bytes claiming petabytes; the loaders call
+ * this after their own checks of the header, before they allocate).  The bound is
+ * generous - raw: a sample per type size, hex: per two digits, ascii: per two
+ * characters, gzip: deflate's best ratio, 1032:1 - and applies only to claims of
+ * more than 64 MiB, so smaller truncated files are reported by the decoder, which
+ * counts what is there. */
+int nrrd_check_data_size(const nrrd_ctx *c, const nrrd_header *h, size_t len)
+{
+  uint64_t avail = len - h->data_offset;
+  if (h->data_file) {
+    struct stat st;
+    if (stat(h->data_file, &st) != 0 || !S_ISREG(st.st_mode))
+      return 0; /* reading it reports the problem */
+    avail = (uint64_t)st.st_size;
+  }
+  size_t tsize = nrrd_type_size(h->type), count = nrrd_header_count(h);
+  if (count <= ((size_t)64 << 20) / 8)
+    return 0;
+  uint64_t most = h->encoding == NE_RAW ? avail / tsize
+                : h->encoding == NE_HEX ? avail / 2 / tsize
+                : h->encoding == NE_ASCII ? avail / 2 + 1
+                : (avail / tsize + 1) * 1032;
+  if (count > most)
+    return nrrd_fail_file(c, "has truncated data: expected %zu values, but its %llu bytes of data hold "
+                             "at most %llu", count, (unsigned long long)avail, (unsigned long long)most);
   return 0;
 }
 

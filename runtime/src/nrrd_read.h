@@ -96,6 +96,11 @@ void nrrd_header_free(nrrd_header *h);
 /* Number of samples the header describes (product of the sizes). */
 size_t nrrd_header_count(const nrrd_header *h);
 
+/* Fails ("has truncated data") when the header claims more than 64 MiB of samples and
+ * far more than its data (attached after data_offset in file[0..len), or detached) can
+ * hold: called before allocating for them. */
+int nrrd_check_data_size(const nrrd_ctx *c, const nrrd_header *h, size_t len);
+
 /* Decodes exactly `count` samples into out.  `file`/`len` hold the header
  * file (used when the data is attached); a detached data file is read here. */
 int nrrd_read_data(const nrrd_ctx *c, const nrrd_header *h, const unsigned char *file,

@@ -10,12 +10,15 @@
  * symbolic link is followed (its target is replaced, not the link), and
  * anything else that exists - /dev/null, a FIFO, a terminal - is written to
  * directly, never replaced.  Every write error (ENOSPC, /dev/full) fails.
+ * The path "-" is standard output.  A signal that ends the run while a
+ * temporary file exists (SIGINT, SIGTERM, SIGHUP, SIGXFSZ) removes it first.
  */
 #define _XOPEN_SOURCE 700 /* realpath, lstat */
 #include "dcc/runtime.h"
 
 #include <errno.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdlib.h>
@@ -122,6 +125,42 @@ static int check_args(const char *path, int type, int naxes, const int *sizes,
   return 0;
 }
 
+/* ---- the temporary file, removed by a signal that ends the run ---- */
+
+static char *volatile pending_tmp;
+static const int guard_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGXFSZ};
+#define NGUARD ((int)(sizeof guard_signals / sizeof guard_signals[0]))
+
+static void remove_pending(int sig)
+{
+  char *t = pending_tmp;
+  if (t)
+    unlink(t);
+  raise(sig); /* SA_RESETHAND: the default action (termination) once this returns */
+}
+
+/* Installs remove_pending for the signals whose action is the default one. */
+static void guard_begin(struct sigaction *old)
+{
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = remove_pending;
+  sa.sa_flags = SA_RESETHAND;
+  sigemptyset(&sa.sa_mask);
+  for (int k = 0; k < NGUARD; k++) {
+    sigaction(guard_signals[k], NULL, &old[k]);
+    if (old[k].sa_handler == SIG_DFL)
+      sigaction(guard_signals[k], &sa, NULL);
+  }
+}
+
+static void guard_end(const struct sigaction *old)
+{
+  for (int k = 0; k < NGUARD; k++)
+    if (old[k].sa_handler == SIG_DFL)
+      sigaction(guard_signals[k], &old[k], NULL);
+}
+
 /* Creates a fresh temporary file next to path; *tmp is malloc'd. */
 static FILE *open_temp(const char *path, char **tmp)
 {
@@ -132,7 +171,10 @@ static FILE *open_temp(const char *path, char **tmp)
     return NULL;
   for (int tries = 0; tries < 100; tries++) {
     snprintf(*tmp, len, "%s.tmp-%ld-%d", path, (long)getpid(), atomic_fetch_add(&counter, 1));
+    pending_tmp = *tmp;
     int fd = open(*tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
+    if (fd < 0)
+      pending_tmp = NULL;
     if (fd >= 0) {
       FILE *f = fdopen(fd, "wb");
       if (!f) {
@@ -157,6 +199,15 @@ static int write_all(FILE *f, int type, int naxes, const int *sizes, const char 
   return 0;
 }
 
+/* Writes to standard output ("-o -"). */
+static int write_stdout(int type, int naxes, const int *sizes, const char *const *kinds, const void *data,
+                        size_t count, char *err, size_t errlen)
+{
+  if (write_all(stdout, type, naxes, sizes, kinds, data, count) != 0)
+    return fail(err, errlen, "cannot write to standard output: %s", strerror(errno));
+  return 0;
+}
+
 /* Writes straight into an existing non-regular file (a device or a FIFO). */
 static int write_stream(const char *path, int type, int naxes, const int *sizes,
                         const char *const *kinds, const void *data, size_t count, char *err, size_t errlen)
@@ -177,6 +228,8 @@ int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
   size_t count = 0;
   if (check_args(path, type, naxes, sizes, kinds, &count, err, errlen))
     return -1;
+  if (strcmp(path, "-") == 0)
+    return write_stdout(type, naxes, sizes, kinds, data, count, err, errlen);
   struct stat st;
   if (stat(path, &st) == 0) {
     if (S_ISDIR(st.st_mode))
@@ -194,9 +247,13 @@ int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
     path = target;
   }
   char *tmp = NULL;
+  struct sigaction old[NGUARD];
+  guard_begin(old);
   FILE *f = open_temp(path, &tmp);
   if (!f) {
     int e = errno;
+    pending_tmp = NULL;
+    guard_end(old);
     free(tmp);
     int rc = fail(err, errlen, "cannot write '%s': %s", path, strerror(e));
     free(target);
@@ -210,6 +267,8 @@ int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
     bad = 1, e = errno;
   if (bad)
     unlink(tmp);
+  pending_tmp = NULL;
+  guard_end(old);
   free(tmp);
   int rc = bad ? fail(err, errlen, "cannot write '%s': %s", path, strerror(e)) : 0;
   free(target);
@@ -219,7 +278,7 @@ int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
 int dcc_remove_output(const char *path)
 {
   struct stat st;
-  if (lstat(path, &st) != 0 || !S_ISREG(st.st_mode))
+  if (strcmp(path, "-") == 0 || lstat(path, &st) != 0 || !S_ISREG(st.st_mode))
     return 0; /* only regular files this program wrote are removed */
   return remove(path);
 }

@@ -160,6 +160,8 @@ static int load_parsed(const nrrd_ctx *c, const nrrd_header *h, const unsigned c
     return -1;
   size_t count = n * (size_t)ncomp; /* the header's sample count, at most SIZE_MAX / 8 */
   size_t esize = kind == DCC_SEQ_INT ? sizeof(dcc_int) : sizeof(dcc_real);
+  if (nrrd_check_data_size(c, h, len))
+    return -1;
   void *data = malloc(count ? count * esize : 1); /* an empty file is still read and checked */
   if (!data)
     return nrrd_fail_file(c, "is too large to load (%zu values)", count);

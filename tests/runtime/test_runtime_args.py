@@ -216,7 +216,7 @@ ERRORS = [
     (["-vol", "v.nrrd"], "args_tool: missing required input: -iso"),
     (
         ["-vol", "v", "-iso", "abc"],
-        "args_tool: bad value 'abc' for -iso (expected real)",
+        "args_tool: bad value 'abc' for -iso (expected a finite real)",
     ),
     (
         ["-niter", "1.5", *REQUIRED],
@@ -228,7 +228,7 @@ ERRORS = [
     ),
     (
         ["-eps", "1e999", *REQUIRED],
-        "args_tool: bad value '1e999' for -eps (expected real)",
+        "args_tool: bad value '1e999' for -eps (expected a finite real)",
     ),
     (
         ["-flag", "maybe", *REQUIRED],
