@@ -270,6 +270,8 @@ class Translator:
             return self.const(b, INT, n)
         if op in ("num_active", "num_strands", "num_stable"):
             return b.let(INT, op, ())
+        if op == "img_size":            # int{d}: one img_size per axis in LowIR
+            return b.let(e.ty, "img_size", tuple(args))
         if op == "sphere":
             raise unsupported(e.span, "a sphere() query other than as the domain of a 'foreach' or "
                                       "a reduction")

@@ -259,6 +259,9 @@ class Lowerer:
                 return self.seq_index(s, args[0], sc[1], lb)
             case "length":
                 return LV((), (lb.op(INT, "dseq_len", (sc[0],)),))
+            case "img_size":            # size(img): int{d}, the sizes of the axes, x first
+                n = ty.n
+                return LV((n,), tuple(lb.op(INT, "img_size", (sc[0],), (("axis", a),)) for a in range(n)))
             case "strand_field":
                 name = str(s.attr("name"))
                 comps = component_slots(ir.Slot("state", name, ty))

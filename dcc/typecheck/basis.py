@@ -153,6 +153,7 @@ FUNCTIONS: dict[str, list[Sig]] = {
     "evals": [S("T[d,d]", "T[]{d}", "evals", where=_d23)],
     "evecs": [S("T[d,d]", "T[d]{d}", "evecs", where=_d23)],
     "length": [S("seq", "int", "length")],
+    "size": [S("I(d)[σ]", "int{d}", "img_size")],     # 2.0: the sizes of an image's axes, x first
     "numActive": [S("", "int", "num_active")],
     "numStrands": [S("", "int", "num_strands")],
     "numStable": [S("", "int", "num_stable")],

@@ -183,3 +183,25 @@ create_array { S(i) | i in 0..N-1 }
     exe.run("-o-o", "o.nrrd", "-o-s", "s.nrrd")
     np.testing.assert_array_equal(exe.output("o.nrrd"), [[2, 4, 2 * i] for i in range(4)])
     np.testing.assert_array_equal(exe.output("s.nrrd"), [4, 3, 2, 1])
+
+
+def test_size_of_an_image(compile_program) -> None:
+    """size(img) is int[d], the sizes of the axes with x first, usable anywhere (here in a
+    global, a strand and the grid's bounds)."""
+    from dcc.data import synth
+    src = """#version 2.0
+input image(3)[] img;
+int[3] sz = size(img);
+strand S(int i, int j) {
+  output int k = sz[0] * 100 + i * 10 + j;
+  output real t = real(size(img)[1] * 1000 + size(img)[2]);
+  update { stabilize; }
+}
+create_array { S(i, j) | j in 0..sz[1]-1, i in 0..size(img)[2]-1 }
+"""
+    exe = compile_program(src, "size")
+    synth.write_nrrd(synth.sample(lambda p: p[..., 0], (5, 3, 2), 0.1, None, (0, 0, 0)),
+                     exe.workdir / "small.nrrd")
+    exe.run("-img", "small.nrrd", "-o-k", "k.nrrd", "-o-t", "t.nrrd")
+    np.testing.assert_array_equal(exe.output("k.nrrd"), [[500 + 10 * i + j for i in range(2)] for j in range(3)])
+    np.testing.assert_array_equal(exe.output("t.nrrd"), np.full((3, 2), 3002.0))

@@ -252,3 +252,12 @@ def test_bad_sizes(edit, msg) -> None:
     src = DIMS.replace(*edit)
     with pytest.raises(CompileError, match=re.escape(msg)):
         check(parse(src), src)
+
+
+def test_size_type() -> None:
+    src = program("input image(2)[3] img;\nint[2] s = size(img);\n", v=2)
+    t = check(parse(src), src)
+    assert str(t.decls[1].init.ty) == "int{2}" and t.decls[1].init.op == "img_size"
+    bad = program("input image(2)[3] img;\nint[3] s = size(img);\n", v=2)
+    with pytest.raises(CompileError, match=r"expected int\[3\] but got int\[2\]"):
+        check(parse(bad), bad)
