@@ -120,7 +120,7 @@ def advise(program: Path, budget: float, fronts: dict) -> list[str]:
         ok = [r for r in recs if r["err"] <= budget]
         if ok:
             b = min(ok, key=lambda r: r["ns"])
-            lines.append(f"  data with {n}³ samples on the test field's wavelength scale (h {b['h']:.3f}): "
+            lines.append(f"  {n}³ test volume ({2.0944 / b['h']:.0f} samples per shortest wavelength): "
                          f"{b['kernel']}, {b['precision']}: {b['ns']:.0f} ns/probe, error {b['err']:.2g}")
         else:
             best = min(recs, key=lambda r: r["err"])
