@@ -184,7 +184,7 @@ class Module:
 
     funcs: 'input_defaults' (sets defaulted inputs), 'global_init',
     'grid' (Return of lo, hi per iterator), 'strand_init' (params: the iterator
-    values), 'update', 'stabilize' (may be empty), 'global_update' (optional).
+    values), 'update', 'stabilize' (may be empty), 'global_update' and 'global_start' (optional).
     """
 
     stage: str

@@ -37,7 +37,7 @@ LOW_OPS = {
 REAL_ARITH = {"radd", "rsub", "rmul", "rdiv", "rneg", "rsqrt", "rabs", "rsgn", "rfn", "rfn2",
               "rmin", "rmax", "rclamp"}
 CONVERT = {"r2w": (REAL, WREAL), "w2r": (WREAL, REAL)}
-METHODS = {"update", "stabilize", "global_update"}
+METHODS = {"update", "stabilize", "global_update", "global_start"}
 
 
 def check_module(mod: ir.Module, phase: str) -> None:

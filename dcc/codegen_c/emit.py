@@ -503,6 +503,7 @@ def _signatures(mod: ir.Module) -> dict[str, tuple[str, str]]:
         "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *restrict G, "
                                "dcc_strand_t *restrict self, dcc_ctx *X)"),
         "global_update": ("global", "static void dcc_global_update(dcc_globals_t *G, dcc_ctx *X)"),
+        "global_start": ("global", "static void dcc_global_start(dcc_globals_t *G, dcc_ctx *X)"),
     }
     for f in mod.funcs:
         if f.name in ("strand_init", "strand_new"):
@@ -627,6 +628,7 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
     collection = mod.kind == "collection"
     pos_dim = int(mod.info.get("pos_dim", 0))
     has_global = mod.func("global_update") is not None
+    has_start = mod.func("global_start") is not None
     tpl = (TEMPLATES / "program.c").read_text() + ((TEMPLATES / "main.c").read_text() if with_main else "")
     repl = {
         "SOURCE": c_string(source_name),
@@ -649,8 +651,11 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "POS_DIM": str(pos_dim),
         "POS_OFFSET": "offsetof(dcc_strand_t, sv_pos)" if pos_dim else "0",
         "GLOBAL_CB": ("static void dcc_global_cb(dcc_ctx *X)\n{\n    dcc_global_update(X->G, X);\n}"
-                      if has_global else ""),
+                      if has_global else "") + (
+            "\nstatic void dcc_global_start_cb(dcc_ctx *X)\n{\n    dcc_global_start(X->G, X);\n}"
+            if has_start else ""),
         "GLOBAL_UPDATE": "dcc_global_cb" if has_global else "NULL",
+        "GLOBAL_START": "dcc_global_start_cb" if has_start else "NULL",
         "PRINTS": "1" if _strands_print(mod) else "0",
         "INIT_CALL": _init_call(len(mod.iter_names)),
         "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)

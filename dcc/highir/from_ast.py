@@ -629,11 +629,8 @@ class Translator:
         for m in ("update", "stabilize"):
             funcs.append(self.method(strand, m))
         for gb in (d for d in p.decls if isinstance(d, A.GlobalBlock)):
-            if gb.kind == "initialize":
-                continue
-            if gb.kind != "update":
-                raise unsupported(gb.span, f"a global {gb.kind} block")
-            funcs.append(self.global_block(gb))
+            if gb.kind != "initialize":   # initialize is part of global_init
+                funcs.append(self.global_block(gb))
         funcs += [self.outlined_funcs[n] for n in sorted(self.outlined_funcs)]
         states = tuple(ir.StateInfo(self.state[sd.name], sd.output) for sd in strand.state)
         extra = tuple(ir.StateInfo(s, False) for n, s in self.state.items()
@@ -697,11 +694,12 @@ class Translator:
             self.write_slot(slot, self.const(b, BOOL, False), b, ctx)
 
     def global_block(self, gb: A.GlobalBlock) -> ir.Func:
-        """The global update block: runs after every superstep; may assign globals
-        and inputs, reduce over strand sets, and stabilize or kill all active strands."""
+        """The global update block (runs after every superstep) or the 2.0 global start
+        block (once, right after strand creation): may assign globals and inputs,
+        reduce over strand sets, and stabilize or kill all active strands."""
         b = ir.Builder(self.counter)
         self.stmt(gb.body, b, Ctx(self.global_env(), {}, block="global"))
-        return ir.Func("global_update", (), b.body())
+        return ir.Func("global_" + gb.kind, (), b.body())
 
     def method(self, strand: A.StrandDecl, name: str) -> ir.Func:
         m = strand.method(name)

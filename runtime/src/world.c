@@ -423,7 +423,17 @@ int dcc_world_init_strands(dcc_world *W, void (*init_block)(dcc_ctx *X, uint32_t
 {
   block_job job = {W, init_block, NULL, 0};
   W->phase = "strand creation";
-  return run_blocks(W, &job, 0);
+  int rc = run_blocks(W, &job, 0);
+  if (rc == 0 && W->prog.global_start) { /* 2.0 `start { }`: once, before any update */
+    dcc_ctx *X = seq_ctx(W);
+    X->in = X->out = W->S[W->cur];
+    X->status = W->status;
+    X->n = W->n;
+    W->phase = "the global start";
+    W->prog.global_start(X);
+    rc = dcc_world_sync(W);
+  }
+  return rc;
 }
 
 static void recount(dcc_world *W)

@@ -1,6 +1,7 @@
 """2.0 programs end to end: the global `initialize { }` block and the strand
 `initialize { }` block run where the original runs them (values computed by hand
-below); constructs the back end lacks are refused with a diagnostic, never ignored."""
+below), the strand start method and the global start block; constructs the back end
+lacks are refused with a diagnostic, never ignored."""
 
 from __future__ import annotations
 
@@ -60,15 +61,6 @@ create_collection { P(i) | i in 0..0 }
     exe = compile_program(src, "coll")
     exe.run("-o", "v.nrrd")
     assert sorted(exe.output("v.nrrd").tolist()) == [0, 100, 200, 300]
-
-
-def test_global_start_block_is_refused(tmp_path) -> None:
-    body = "strand S(int i) {\n  output real o = 0;\n  update { stabilize; }\n}\n"
-    src = tmp_path / "p.diderot"
-    src.write_text("#version 2.0\n" + body + "start { }\ncreate_array { S(i) | i in 0..1 }\n")
-    r = dcc(src, "-o", tmp_path / "p")
-    assert r.returncode == 1 and "a global start block is not supported" in r.stderr, r.stderr
-    assert "p.diderot:" in r.stderr and "Traceback" not in r.stderr
 
 
 START = """#version 2.0
@@ -205,3 +197,63 @@ create_array { S(i, j) | j in 0..sz[1]-1, i in 0..size(img)[2]-1 }
     exe.run("-img", "small.nrrd", "-o-k", "k.nrrd", "-o-t", "t.nrrd")
     np.testing.assert_array_equal(exe.output("k.nrrd"), [[500 + 10 * i + j for i in range(2)] for j in range(3)])
     np.testing.assert_array_equal(exe.output("t.nrrd"), np.full((3, 2), 3002.0))
+
+
+GSTART = """#version 2.0
+real g = 0;
+int nst = 0;
+strand S(int i) {
+  output real o = 0;
+  real v = real(i);
+  update { o = v + g; stabilize; }
+}
+start {
+  g = 10 * sum { P.v | P in S.all };
+  nst = numActive();
+  print("start ", g, " ", nst, "\\n");
+}
+create_array { S(i) | i in 0..3 }
+"""
+
+
+def test_global_start_block(compile_program) -> None:
+    """The global start block runs once, after strand creation and before any update:
+    it sees every strand (a reduction over S.all), and what it assigns the strands read."""
+    exe = compile_program(GSTART, "gstart")
+    r = exe.run("-o", "o.nrrd")
+    assert r.stdout == "start 60 4\n"
+    np.testing.assert_array_equal(exe.output("o.nrrd"), [60, 61, 62, 63])
+
+
+@pytest.mark.parametrize("n, want, steps", [(3, [30, 31, 32], 3), (5, [0, 0, 0, 0, 0], 0)])
+def test_global_start_stabilizes_all(compile_program, n, want, steps) -> None:
+    """`stabilize` in the global start block stabilizes every strand before any update."""
+    src = """#version 2.0
+int steps = 0;
+strand S(int i) {
+  output real o = 0;
+  int n = 0;
+  update { n += 1; o = real(n * 10 + i); if (n >= 3) { stabilize; } }
+}
+start { if (numActive() > 3) { stabilize; } }
+update { steps += 1; print("step ", steps, "\\n"); }
+create_collection { S(i) | i in 0..N }
+""".replace("N }", f"{n - 1} }}")
+    exe = compile_program(src, f"gstab{n}")
+    r = exe.run("-o", "o.nrrd")
+    assert r.stdout == "".join(f"step {k}\n" for k in range(1, steps + 1))
+    np.testing.assert_array_equal(exe.output("o.nrrd"), want)
+
+
+@pytest.mark.parametrize("what, decl, stmt", [
+    ("printing a dynamic sequence", "input real[] xs;\n", 'print(xs, "\\n");'),
+    ("a sequence comprehension", "", "real[] q = { real(k) | k in 0..3 };"),
+])
+def test_unsupported_constructs_are_refused(tmp_path, what, decl, stmt) -> None:
+    src = tmp_path / "p.diderot"
+    src.write_text("#version 2.0\n" + decl + "strand S(int i) {\n  output real o = 0;\n  update { "
+                   + stmt + " stabilize; }\n}\ncreate_array { S(i) | i in 0..1 }\n")
+    r = dcc(src, "-o", tmp_path / "p")
+    assert r.returncode == 1 and f"{what}" in r.stderr and "not supported" in r.stderr, r.stderr
+    line = 4 + decl.count("\n")
+    assert f"p.diderot:{line}:" in r.stderr and "Traceback" not in r.stderr

@@ -119,5 +119,6 @@ static const dcc_program dcc_prog = {
     .step_block = DCC_STEP_BLOCK,
     .stabilize = dcc_stabilize_cb,
     .global_update = @@GLOBAL_UPDATE@@,
+    .global_start = @@GLOBAL_START@@,
 };
 

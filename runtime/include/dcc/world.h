@@ -91,6 +91,8 @@ typedef struct {
   void (*stabilize)(dcc_ctx *X, void *strand);
   /* the global update block, or NULL */
   void (*global_update)(dcc_ctx *X);
+  /* the global start block (2.0), run once right after strand creation, or NULL */
+  void (*global_start)(dcc_ctx *X);
 } dcc_program;
 
 /* A world for prog with globals G (owned by the caller).  Output of print goes
