@@ -697,9 +697,9 @@ def _write_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> st
     shape = shape_of(ty)
     ncomp = math.prod(shape) if shape else 1
     name = "sv_" + _cname(st.slot.name)
-    if isinstance(ty, BoolTy):
+    if isinstance(scalar_of(ty), BoolTy):       # int[3] and bool[2] outputs too
         ctype_, nt = "uint8_t", "DCC_NRRD_UINT8"
-    elif isinstance(ty, IntTy):
+    elif isinstance(scalar_of(ty), IntTy):
         ctype_, nt = "dcc_int", "DCC_NRRD_INT32_OR_64"
     else:
         ctype_, nt = "dcc_real", "DCC_NRRD_REAL"

@@ -257,3 +257,22 @@ def test_unsupported_constructs_are_refused(tmp_path, what, decl, stmt) -> None:
     assert r.returncode == 1 and f"{what}" in r.stderr and "not supported" in r.stderr, r.stderr
     line = 4 + decl.count("\n")
     assert f"p.diderot:{line}:" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_int_and_bool_sequence_outputs_keep_their_type(compile_program) -> None:
+    """An int[3] output is written as ints and a bool[2] as uint8 (as the library writes
+    them, and as int and bool outputs are), not converted to reals."""
+    src = """#version 2.0
+strand S(int i) {
+  output int[3] s = {i, 2 * i, -i};
+  output bool[2] b = {i > 0, true};
+  update { stabilize; }
+}
+create_array { S(i) | i in 0..2 }
+"""
+    exe = compile_program(src, "seqout")
+    exe.run("-o-s", "s.nrrd", "-o-b", "b.nrrd")
+    s, b = exe.output("s.nrrd"), exe.output("b.nrrd")
+    assert s.dtype == np.int32 and b.dtype == np.uint8
+    np.testing.assert_array_equal(s, [[i, 2 * i, -i] for i in range(3)])
+    np.testing.assert_array_equal(b, [[i > 0, 1] for i in range(3)])
