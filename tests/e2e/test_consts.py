@@ -71,3 +71,16 @@ def test_bad_values_are_diagnostics(tmp_path, flag, where, msg) -> None:
     r = dcc(src, "--check", flag)
     assert r.returncode == 1 and where in r.stderr and msg in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_override_changes_sizes(tmp_path) -> None:
+    """--CN also changes the sizes that name N (tensor[N], zeros[N], the grid)."""
+    src = tmp_path / "z.diderot"
+    src.write_text("#version 2.0\nconst int N = 3;\nstrand S(int i) {\n  output tensor[N] v = zeros[N];\n"
+                   "  update { stabilize; }\n}\ncreate_array { S(i) | i in 0..N-1 }\n")
+    for n in (3, 5):
+        r = dcc(src, "-o", tmp_path / "z", f"--CN={n}")
+        assert r.returncode == 0, r.stderr
+        exe = Compiled(tmp_path / "z", tmp_path)
+        exe.run("-o", "v.nrrd")
+        assert exe.output("v.nrrd").shape == (n, n)

@@ -261,3 +261,10 @@ def test_size_type() -> None:
     bad = program("input image(2)[3] img;\nint[3] s = size(img);\n", v=2)
     with pytest.raises(CompileError, match=r"expected int\[3\] but got int\[2\]"):
         check(parse(bad), bad)
+
+
+def test_version_1_0_line() -> None:
+    """`#version 1.0` is the default spelled out: the same program as without the line."""
+    p0 = parse(program(), "a.diderot")
+    p1 = parse("#version 1.0\n" + program(), "b.diderot")
+    assert p1.version == "1.0" and strip(p0) == strip(p1)
