@@ -47,7 +47,7 @@ def main() -> None:
     ap.add_argument("programs", nargs="*")
     a = ap.parse_args()
     progs = [Path(p) for p in a.programs] or sorted((ROOT / "programs").rglob("*.diderot"))
-    print(f"{'program':28s} {'total':>7s} {'python':>7s} {'gcc':>7s} {'LowIR':>7s} {'C lines':>8s}")
+    print(f"{'program':34s} {'total':>7s} {'python':>7s} {'gcc':>7s} {'LowIR':>7s} {'C lines':>8s}")
     with tempfile.TemporaryDirectory() as td:
         t0 = time.perf_counter()
         for double in ("", "--double"):
@@ -60,7 +60,9 @@ def main() -> None:
             wall = statistics.median(r[0] for r in runs)
             ph = runs[0][1]
             py = sum(v for k, v in ph.items() if k != "build")
-            print(f"{src.stem:28s} {wall:6.2f}s {py:6.2f}s {ph.get('build', 0):6.2f}s {runs[0][2]:7d} "
+            name = src.relative_to(ROOT / "programs").with_suffix("").as_posix() if src.is_relative_to(
+                ROOT / "programs") else src.stem
+            print(f"{name:34s} {wall:6.2f}s {py:6.2f}s {ph.get('build', 0):6.2f}s {runs[0][2]:7d} "
                   f"{runs[0][3]:8d}")
 
 
