@@ -60,8 +60,9 @@ def main() -> None:
             wall = statistics.median(r[0] for r in runs)
             ph = runs[0][1]
             py = sum(v for k, v in ph.items() if k != "build")
-            name = src.relative_to(ROOT / "programs").with_suffix("").as_posix() if src.is_relative_to(
-                ROOT / "programs") else src.stem
+            full = src.resolve()
+            name = (full.relative_to(ROOT / "programs").with_suffix("").as_posix()
+                    if full.is_relative_to(ROOT / "programs") else src.stem)
             print(f"{name:34s} {wall:6.2f}s {py:6.2f}s {ph.get('build', 0):6.2f}s {runs[0][2]:7d} "
                   f"{runs[0][3]:8d}")
 
