@@ -35,7 +35,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
-import charts_plot
 
 DEFAULT_OUT = ROOT / "docs" / "charts"
 ORDER_NAMES = {0: "value", 1: "gradient", 2: "hessian"}
@@ -174,6 +173,8 @@ def main() -> None:
             data = {**json.loads(path.read_text()), **data}
         path.write_text(json.dumps(data, indent=1) + "\n")
         print(f"measured in {time.perf_counter() - t0:.0f} s; wrote {path}")
+    import charts_plot  # matplotlib (the bench extra): only where the charts are drawn
+
     for png in charts_plot.plot_all(data, a.out, pareto):
         print(f"wrote {png}")
 
