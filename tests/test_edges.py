@@ -108,6 +108,13 @@ def test_outputs_that_cannot_be_written(tmp_path):
         assert r.returncode == 1, r.stderr
         assert r.stderr.strip() == f"dcc: error: cannot write '{path}': {why}"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.diderot"]
+    import os
+    import stat
+    if os.path.exists("/dev/full"):      # streamed into (never replaced), and the write error said
+        r = dcc(src, "-o", "/dev/full")
+        assert r.returncode == 1
+        assert r.stderr.strip() == "dcc: error: cannot write '/dev/full': No space left on device"
+        assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
 
 
 def test_sources_that_cannot_be_read(tmp_path):
