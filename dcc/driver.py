@@ -11,6 +11,7 @@ diagnostics; a compiler bug exits 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -134,7 +135,7 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     if opts.output is None:
         return res
     res["cached"] = run_phase("build", timings, build_executable, c_text, Path(opts.output),
-                              opts.double, opts.use_cache, opts.long_int, opts.portable)
+                              opts.double, opts.use_cache, opts.long_int, opts.portable, opts.sanitize)
     if quick is not None:
         _remember(quick, Path(opts.output))
     return res
@@ -181,6 +182,7 @@ def _quick_key(text: str, opts: Options) -> str:
     h.update(f"double={opts.double} long_int={opts.long_int} portable={opts.portable} "
              f"cc={os.environ.get('CC', 'cc')} name={Path(opts.source).name}".encode())
     h.update(repr(opts.consts).encode())
+    h.update(f"sanitize={opts.sanitize}".encode())
     if not opts.portable:
         from dcc.codegen_c.build import cc, host_target
         h.update(host_target(cc())[1].encode())
@@ -214,6 +216,9 @@ def _remember(key: str, out: Path) -> None:
     os.replace(tmp, dst)
 
 
+SANITIZERS = ("address", "undefined", "thread")
+
+
 def parse_args(argv: list[str]) -> Options:
     ap = argparse.ArgumentParser(prog="dcc", description="Compile a Diderot program to a native executable.")
     ap.epilog = "--C<name>=<value>: the value of the program's 'const' global <name> (an expression)"
@@ -228,6 +233,10 @@ def parse_args(argv: list[str]) -> Options:
     ap.add_argument("--portable", action="store_true",
                     help="generate code for any CPU of this architecture (default: for this machine's "
                          "CPU, -march=native; results are bit-identical either way)")
+    ap.add_argument("--sanitize", metavar="LIST", default=os.environ.get("DCC_SANITIZE") or None,
+                    help="build the executable and its runtime with the C compiler's sanitizers: "
+                         "address,undefined (or a subset) or thread; any finding stops the run with "
+                         "the sanitizer's report (default: $DCC_SANITIZE)")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
     ap.add_argument("--stats", action="store_true",
@@ -248,6 +257,14 @@ def parse_args(argv: list[str]) -> Options:
         why = namespace_error(a.namespace)
         if why:
             ap.exit(1, f"dcc: error: {why}\n")
+    if a.sanitize is not None:
+        kinds = a.sanitize.split(",")
+        if not kinds or any(k not in SANITIZERS for k in kinds) or ("thread" in kinds and len(kinds) > 1):
+            ap.exit(1, f"dcc: error: --sanitize takes address, undefined or both (address,undefined), or "
+                       f"thread; got '{a.sanitize}'\n")
+        if a.library:
+            ap.exit(1, "dcc: error: --sanitize builds executables only (a sanitized library needs the "
+                       "sanitizer's runtime preloaded into the application)\n")
     out = a.output
     if out is None and not (a.check or a.print_ir):
         out = str(Path(a.source).with_suffix(""))
@@ -257,7 +274,7 @@ def parse_args(argv: list[str]) -> Options:
         out = None
     return Options(source=a.source, output=out, check_only=a.check or a.stop_after in ("parse", "typecheck"),
                    print_ir=a.print_ir, ir_stage=a.ir_stage, emit_c=a.emit_c, double=a.double,
-                   long_int=a.long_int, portable=a.portable,
+                   long_int=a.long_int, portable=a.portable, sanitize=a.sanitize,
                    use_cache=not (a.no_cache or a.stats), timings=a.timings or a.stats,
                    stats=a.stats, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after,

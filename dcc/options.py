@@ -16,6 +16,7 @@ class Options:
     double: bool = False
     long_int: bool = False           # 64-bit int (default 32-bit)
     portable: bool = False           # code for any CPU of the architecture (default: this host's)
+    sanitize: str | None = None      # e.g. 'address,undefined' or 'thread': sanitizer build
     use_cache: bool = True
     timings: bool = False
     stats: bool = False              # print IR sizes (and timings)

@@ -150,10 +150,18 @@ def runtime_objects(fl: list[str]) -> list[Path]:
     return objs
 
 
+def sanitizer_flags(sanitize: str | None) -> tuple[str, ...]:
+    """-fsanitize=LIST for the program and the runtime alike (their objects are cached
+    under these flags too); every finding is fatal, with frames in the report."""
+    if not sanitize:
+        return ()
+    return (f"-fsanitize={sanitize}", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
+
+
 def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = True,
-                     long_int: bool = False, portable: bool = False) -> bool:
+                     long_int: bool = False, portable: bool = False, sanitize: str | None = None) -> bool:
     """Compile and link; returns True when the executable came from the cache."""
-    fl = flags(double, long_int, portable=portable)
+    fl = flags(double, long_int, sanitizer_flags(sanitize), portable=portable)
     pfl = fl + list(generic_tuning(cc()) if "-march=native" in fl else ())   # the program's own flags
     key = _hash(c_text, " ".join(pfl), runtime_hash(fl))
     cached = cache_dir() / f"exe-{key}"

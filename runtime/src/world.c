@@ -579,6 +579,8 @@ static int add_newborns(dcc_world *W)
   unsigned char *in = W->S[W->cur];
   for (uint32_t b = 0; b < W->nblocks; b++) {
     dcc_block *B = &W->blocks[b];
+    if (!B->nborn)
+      continue; /* (a block that made none may have no buffer: memcpy from NULL is undefined) */
     memcpy(in + (size_t)W->n * sz, B->born, (size_t)B->nborn * sz);
     memset(W->status + W->n, DCC_ST_ACTIVE, B->nborn);
     W->n += B->nborn;
