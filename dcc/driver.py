@@ -302,6 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     except UnicodeDecodeError:
         print(f"dcc: error: '{opts.source}' is not UTF-8 text", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:       # Ctrl-C: no traceback, the shell's status for SIGINT
+        print("dcc: interrupted", file=sys.stderr)
+        return 130
     if "ir_text" in res:
         sys.stdout.write(res["ir_text"])
     if opts.json and "json" in res:

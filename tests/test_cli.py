@@ -105,3 +105,20 @@ def test_valid_but_unsupported_programs_are_user_errors(tmp_path, name):
     assert r.returncode == 1, r.stderr
     assert f"{src}:" in r.stderr and "error:" in r.stderr
     assert "internal compiler error" not in r.stderr and "Traceback" not in r.stderr
+
+
+def test_ctrl_c_during_a_compile_is_no_traceback(tmp_path):
+    """SIGINT while dcc compiles (the crease-line renderer: seconds of work): the
+    message 'dcc: interrupted', status 130, no traceback, no executable and no
+    temporary file left in the output directory."""
+    import signal
+    import time
+    src = Path(__file__).resolve().parents[1] / "programs" / "features" / "render_crease_line.diderot"
+    p = subprocess.Popen([sys.executable, "-m", "dcc", str(src), "-o", str(tmp_path / "prog"), "--no-cache"],
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=120)[1]
+    assert p.returncode == 130, err
+    assert "dcc: interrupted" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -198,3 +198,6 @@ def _install(src: Path, out: Path) -> None:
     except OSError as e:
         tmp.unlink(missing_ok=True)
         raise UsageError(f"cannot write '{out}': {e.strerror or e}") from None
+    except BaseException:           # interrupted (Ctrl-C): no half-copied temporary left behind
+        tmp.unlink(missing_ok=True)
+        raise
