@@ -55,41 +55,40 @@ def cache_dir() -> Path:
     return d
 
 
-@functools.lru_cache(maxsize=None)
-def host_target(compiler: str) -> tuple[tuple[str, ...], str]:
-    """(-march=native,) and what it means on this machine (the compiler driver's
-    expansion of it, part of every cache key: a cache shared by machines with
-    different CPUs never hands one the other's code), or ((), "") when the compiler
-    does not accept -march=native (then the code is portable)."""
+def _driver_options(compiler: str, opts: tuple[str, ...]) -> str | None:
+    """What the compiler driver makes of `opts` (`cc OPTS -###`: the options it passes
+    on, -march=rocketlake -mavx2 ... / -target-cpu ..., without paths, which change
+    from run to run), or None when it rejects or warns about them."""
     try:
-        r = subprocess.run([*cc_command(compiler), "-march=native", "-###", "-x", "c", "-c", os.devnull, "-o", os.devnull],
+        r = subprocess.run([*cc_command(compiler), *opts, "-###", "-x", "c", "-c", os.devnull, "-o", os.devnull],
                            capture_output=True, text=True, timeout=60, check=False)
     except (OSError, subprocess.SubprocessError, UsageError):
-        return (), ""
+        return None
     if r.returncode != 0 or "warning" in r.stderr:
-        return (), ""
-    # the options the driver passes on (-march=rocketlake -mavx2 ... / -target-cpu ...),
-    # without paths (temporary file names change from run to run)
-    opts = [t for t in re.findall(r'"([^"]*)"', r.stderr) if "/" not in t and t != os.devnull]
-    return ("-march=native",), " ".join(opts)
+        return None
+    return " ".join(t for t in re.findall(r'"([^"]*)"', r.stderr) if "/" not in t and t != os.devnull)
 
 
 @functools.lru_cache(maxsize=None)
-def generic_tuning(compiler: str) -> tuple[str, ...]:
-    """(-mtune=generic,) for generated programs built for the host CPU, when the
-    compiler takes it with -march=native: the host's instructions with generic
-    scheduling.  Measured on the 2-core Rocket Lake machine this project is tested
-    on (128² renders, bench/bench_float.py's cameras, medians of 7): -mtune=native
-    made Appendix A's renderer 15% slower than portable code; with -mtune=generic
-    Fig. 2 is 8%, Appendix A 6%, Hessian mode 7%, Q 10% and crease 25% faster than
-    portable code, the Sec. 4.1 ridge lines the same (within 2%).  The runtime (the eigensolver) keeps the host's
-    tuning, which the ridge renderers prefer.  Results are bit-identical either way."""
-    try:
-        r = subprocess.run([*cc_command(compiler), "-march=native", "-mtune=generic", "-###", "-x", "c", "-c",
-                            os.devnull, "-o", os.devnull], capture_output=True, text=True, timeout=60, check=False)
-    except (OSError, subprocess.SubprocessError, UsageError):
-        return ()
-    return ("-mtune=generic",) if r.returncode == 0 and "warning" not in r.stderr else ()
+def host_target(compiler: str) -> tuple[tuple[str, ...], str, tuple[str, ...]]:
+    """(-march=native,); what it means on this machine (part of every cache key: a
+    cache shared by machines with different CPUs never hands one the other's code);
+    and (-mtune=generic,), the scheduling for generated programs, when the compiler
+    takes it.  ((), "", ()) when it does not accept -march=native: portable code.
+
+    Generated programs get the host's instructions with generic scheduling, the
+    runtime the host's tuning.  Measured on the 2-core Rocket Lake machine this
+    project is tested on (128² renders, bench/bench_float.py's cameras, medians of
+    7): -mtune=native made Appendix A's renderer 15% slower than portable code; with
+    -mtune=generic Fig. 2 is 8%, Appendix A 6%, Hessian mode 7%, Q 10% and crease 25%
+    faster than portable code, the Sec. 4.1 ridge lines the same (within 2%); the
+    ridge renderers' eigensolver (runtime) prefers the host's tuning.  Results are
+    bit-identical either way.  One driver call in the usual case."""
+    for tune in (("-mtune=generic",), ()):
+        meaning = _driver_options(compiler, ("-march=native", *tune))
+        if meaning is not None:
+            return ("-march=native",), meaning, tune
+    return (), "", ()
 
 
 def flags(double: bool, long_int: bool = False, extra: tuple[str, ...] = (), portable: bool = False) -> list[str]:
@@ -162,7 +161,7 @@ def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = Tru
                      long_int: bool = False, portable: bool = False, sanitize: str | None = None) -> bool:
     """Compile and link; returns True when the executable came from the cache."""
     fl = flags(double, long_int, sanitizer_flags(sanitize), portable=portable)
-    pfl = fl + list(generic_tuning(cc()) if "-march=native" in fl else ())   # the program's own flags
+    pfl = fl + list(host_target(cc())[2] if "-march=native" in fl else ())   # the program's own flags
     key = _hash(c_text, " ".join(pfl), runtime_hash(fl))
     cached = cache_dir() / f"exe-{key}"
     if use_cache and cached.exists():

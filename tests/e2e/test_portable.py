@@ -35,8 +35,8 @@ def _build(d, prog: str, *extra: str) -> Compiled:
 def test_host_target_is_detected():
     """On the machines dcc is tested on (gcc or clang on x86-64), -march=native works;
     its meaning is part of the cache key."""
-    flags, meaning = host_target(cc())
-    assert flags == ("-march=native",)
+    flags, meaning, tune = host_target(cc())
+    assert flags == ("-march=native",) and tune == ("-mtune=generic",)
     assert "march" in meaning or "target-cpu" in meaning
 
 
