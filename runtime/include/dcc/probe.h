@@ -55,21 +55,25 @@ static __attribute__((noinline, unused)) void dcc_load_nbhd(const dcc_image *res
 }
 
 /* out[j] = sum_i w[i] * in[i][j] for j < m, i < len (the reduction over the
- * slowest axis of in[len][m]), each sum left to right. */
-static __attribute__((noinline, unused)) void dcc_sepdot(const dcc_real *restrict in, const dcc_real *restrict w, int m,
-                              int len, dcc_real *restrict out)
-{
-  const dcc_real w0 = w[0];
-  for (int j = 0; j < m; j++)
-    out[j] = w0 * in[j];
-  for (int i = 1; i < len; i++) {
-    const dcc_real wi = w[i];
-    const dcc_real *p = in + (size_t)i * (size_t)m;
-    for (int j = 0; j < m; j++) {
-      dcc_real t = wi * p[j];
-      out[j] = out[j] + t;
-    }
+ * slowest axis of in[len][m]), each sum left to right: dcc_sepdot in dcc_real,
+ * dcc_sepdot_wide in double (the probes that feed formulas evaluated in double). */
+#define DCC_SEPDOT(name, T)                                                                    \
+  static __attribute__((noinline, unused)) void name(const T *restrict in, const T *restrict w, \
+                                                     int m, int len, T *restrict out)           \
+  {                                                                                            \
+    const T w0 = w[0];                                                                         \
+    for (int j = 0; j < m; j++)                                                                \
+      out[j] = w0 * in[j];                                                                     \
+    for (int i = 1; i < len; i++) {                                                            \
+      const T wi = w[i];                                                                       \
+      const T *p = in + (size_t)i * (size_t)m;                                                 \
+      for (int j = 0; j < m; j++) {                                                            \
+        T t = wi * p[j];                                                                       \
+        out[j] = out[j] + t;                                                                   \
+      }                                                                                        \
+    }                                                                                          \
   }
-}
+DCC_SEPDOT(dcc_sepdot, dcc_real)
+DCC_SEPDOT(dcc_sepdot_wide, double)
 
 #endif /* DCC_PROBE_H */
