@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from dcc import ir
-from dcc.lowir.widen_state import widen_state
+from dcc.lowir.widen_state import shared_state, widen_state
 
 
 def drop_unread_locals(body: ir.Body) -> ir.Body:
@@ -27,11 +27,7 @@ def drop_dead_state(mod: ir.Module) -> ir.Module:
     UVmax, rayU, rayV: used only to initialize rayVec) needs no storage."""
     read = {s.slot.name.partition("#")[0] for f in mod.funcs for s in ir.walk(f.body)
             if isinstance(s, ir.GetSlot) and s.slot.kind == "state"}
-    # other strands' reads (P.field) and the spatial queries' positions
-    read |= {str(s.attr("name")).partition("#")[0] for f in mod.funcs for s in ir.walk(f.body)
-             if isinstance(s, ir.Let) and s.op == "strand_get"}
-    if mod.info.get("pos_dim"):
-        read.add("pos")
+    read |= shared_state(mod)       # other strands' reads (P.field), the spatial queries' positions
     keep = {st.slot.name for st in mod.state if st.output or st.slot.name in read}
 
     def live(s: ir.Stmt) -> bool:

@@ -28,7 +28,7 @@ def widen_state(mod: ir.Module) -> ir.Module:
     update = mod.func("update")
     if update is None:
         return mod
-    wide = accumulated(update.body) - _shared_state(mod)
+    wide = accumulated(update.body) - shared_state(mod)
     if not wide:
         return mod
     counter = [mod.next_temp]
@@ -69,7 +69,7 @@ def _chain(t: ir.Temp, slot: ir.Slot, defs: dict, chain: set[ir.Temp]) -> bool:
     return found
 
 
-def _shared_state(mod: ir.Module) -> set[str]:
+def shared_state(mod: ir.Module) -> set[str]:
     """State whose dcc_real storage others read: a collection's positions (the
     spatial queries) and fields read by other strands (`P.field`)."""
     out = {"pos"} if mod.info.get("pos_dim") else set()
