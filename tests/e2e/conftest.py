@@ -31,6 +31,14 @@ class Compiled:
         return data
 
 
+SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "runtime error:", "WARNING: ThreadSanitizer", "ERROR: LeakSanitizer")
+
+
+def sanitizer_findings(stderr: str) -> list[str]:
+    """The sanitizer reports (dcc --sanitize=...) in a run's stderr."""
+    return [f for f in SANITIZER_REPORTS if f in stderr]
+
+
 def dcc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "dcc", *map(str, args)], cwd=cwd or ROOT,
                           capture_output=True, text=True, timeout=300, check=False)

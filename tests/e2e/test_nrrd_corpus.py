@@ -14,10 +14,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from tests.e2e.conftest import ROOT, dcc
+from tests.e2e.conftest import ROOT, dcc, sanitizer_findings
 
 ARGS = "-camEye 4 6 6 -camDepth 3 -camFOV 12 -imgRes 8 -rayStep 0.05 -thick 0.03 -v0 0.3".split()
-FINDINGS = ("AddressSanitizer", "runtime error:", "LeakSanitizer")
 SHAPE = (6, 5, 4)                                  # x, y, z sizes
 
 
@@ -103,7 +102,7 @@ def run(corpus, name: str):
     out = d / f"out-{name}.nrrd"
     r = subprocess.run([str(exe), *ARGS, "-vol", f"{name}.nrrd", "-o", out.name, "-n", "2"], cwd=d,
                        capture_output=True, text=True, timeout=120, check=False)
-    assert not [f for f in FINDINGS if f in r.stderr], r.stderr[-3000:]
+    assert not sanitizer_findings(r.stderr), r.stderr[-3000:]
     return r, out
 
 

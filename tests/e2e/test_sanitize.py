@@ -19,11 +19,10 @@ import numpy as np
 import pytest
 
 from dcc.data import points, synth
-from tests.e2e.conftest import ROOT, dcc
+from tests.e2e.conftest import ROOT, dcc, sanitizer_findings
 from tests.e2e.test_float_accuracy import renderer_args, write_inputs
 
 PAPER = ROOT / "programs" / "paper"
-FINDINGS = ("ERROR: AddressSanitizer", "runtime error:", "WARNING: ThreadSanitizer", "ERROR: LeakSanitizer")
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +47,7 @@ def build(d, prog: str, *extra: str):
 def run(d, exe, args: list[str], out: str, workers: int = 2, env: dict | None = None):
     r = subprocess.run([str(exe), *args, "-o", out, "-n", str(workers)], cwd=d, capture_output=True,
                        text=True, timeout=600, check=False, env=env)
-    found = [f for f in FINDINGS if f in r.stderr]
+    found = sanitizer_findings(r.stderr)
     assert r.returncode == 0 and not found, f"{exe.name}: rc {r.returncode}, {found}\n{r.stderr[-3000:]}"
     return (d / out).read_bytes()
 
