@@ -325,6 +325,7 @@ def exes(tmp_path_factory):
         "two": "strand s(int i) {\n  output real a = real(i);\n  output real b = 2.0*real(i);\n"
                "  update { stabilize; }\n}\ninitially [ s(i) | i in 0..3 ];\n",
         "defs": "input real step = 0.005;\ninput vec3 v = [0.1, 1.0/3.0, 1e-7];\n"
+                "input vec3 w = [10, 1000000, 2.5e20];\n"
                 "strand s(int i) { output real o = step + v[0]; update { stabilize; } }\n"
                 "initially [ s(i) | i in 0..1 ];\n",
         "empty": "input int n = 0;\nstrand s(int i, int j) {\n  output vec2 o = [0, 0];\n"
@@ -387,8 +388,10 @@ def test_worker_counts_zero_and_huge_give_the_same_image(exes):
 def test_help_shows_defaults_in_shortest_form(exes):
     out = run(exes / "defs", "-h").stdout
     assert "(default: 0.005)" in out and "(default: 0.1 0.33333334 1e-07)" in out
+    assert "(default: 10 1000000 2.5e+20)" in out         # not 1e+01, 1e+06
     out = run(exes / "defs_d", "-h").stdout
     assert "(default: 0.005)" in out and "(default: 0.1 0.3333333333333333 1e-07)" in out
+    assert "(default: 10 1000000 2.5e+20)" in out
 
 
 def test_output_dash_is_standard_output(exes):

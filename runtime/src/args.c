@@ -165,10 +165,18 @@ static const char *kind_name(dcc_arg_kind k)
 static void print_shortest(FILE *f, dcc_real x)
 {
   char buf[40];
-  for (int digits = 1; digits <= 17; digits++) {
+  int digits = 1;
+  for (; digits <= 17; digits++) {
     snprintf(buf, sizeof buf, "%.*g", digits, (double)x);
     if ((dcc_real)strtod(buf, NULL) == x)
       break;
+  }
+  /* %g switches to an exponent once the decimal exponent reaches the precision:
+     10 would print as 1e+01.  Whole numbers below 1e15 print in full instead. */
+  double a = fabs((double)x);
+  if (strchr(buf, 'e') != NULL && a >= 1 && a < 1e15) {
+    int e = (int)floor(log10(a));
+    snprintf(buf, sizeof buf, "%.*g", (e + 1 > digits ? e + 1 : digits), (double)x);
   }
   fputs(buf, f);
 }
