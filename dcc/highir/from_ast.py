@@ -233,7 +233,7 @@ class Translator:
     TENSOR_OPS = frozenset({
         "add", "sub", "neg", "mul", "scale", "div", "inner", "outer", "colon", "cross", "norm",
         "normalize", "trace", "det", "inv", "transpose", "modulate", "pow_int", "clamp",
-        "lerp3", "lerp5", "index", "conv", "grad", "diff_outer", "divergence", "curl", "lift",
+        "lerp3", "lerp5", "clerp3", "clerp5", "index", "conv", "grad", "diff_outer", "divergence", "curl", "lift",
     })
 
     def prim(self, e: A.Prim, b: ir.Builder, ctx: Ctx) -> ir.Temp:

@@ -85,6 +85,10 @@ def ein_for(op: str, arg_tys: list, attrs: dict, res_ty: object, span: Span) -> 
             e = lerp3(rs, s[2])
         case "lerp5":
             e = lerp5(rs)
+        case "clerp3":
+            e = clerp(lerp3(rs, s[2]))
+        case "clerp5":
+            e = clerp(lerp5(rs))
         case "index":
             e = ops.select(s[0], tuple(attrs["indices"]), fd)
         case "identity":
@@ -151,6 +155,13 @@ def lerp5(sh: Shape) -> E.Ein:
     body = E.Add((E.Tensor(0, a), E.Prod((frac, E.Sub(E.Tensor(1, a), E.Tensor(0, a))))))
     params = (E.TenParam(sh), E.TenParam(sh), E.TenParam(()), E.TenParam(()), E.TenParam(()))
     return E.Ein(params, sh, body)
+
+
+def clerp(lerp: E.Ein) -> E.Ein:
+    """clerp: the lerp, then clamped element-wise to [a, b] (clamp(a, b, lerp(...)),
+    so a NaN passes through, as clamp does)."""
+    a = _alpha(len(lerp.shape))
+    return E.Ein(lerp.params, lerp.shape, E.Clamp(E.Tensor(0, a), E.Tensor(1, a), lerp.body))
 
 
 def inverse(d: int) -> E.Ein:

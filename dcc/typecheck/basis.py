@@ -144,6 +144,10 @@ FUNCTIONS: dict[str, list[Sig]] = {
     "wrap": [S("I(d)[σ]", "I(d)[σ]", "border", attrs={"ctl": "wrap"})],
     "lerp": [S("T[σ]; T[σ]; real", "T[σ]", "lerp3"),
              S("T[σ]; T[σ]; real; real; real", "T[σ]", "lerp5")],
+    "clerp": [S("T[σ]; T[σ]; real", "T[σ]", "clerp3"),
+              S("T[σ]; T[σ]; real; real; real", "T[σ]", "clerp5")],
+    "inner": BINOPS["•"],     # inner(u, v) = u • v and outer(u, v) = u ⊗ v, fields too
+    "outer": BINOPS["⊗"],
     "normalize": [S("T[d]", "T[d]", "normalize", fields=True)],
     "trace": [S("T[d,d]", "real", "trace", fields=True)],
     "det": [S("T[d,d]", "real", "det", fields=True, where=_d23)],
