@@ -205,6 +205,9 @@ class FuncEmitter:
     # branch may be reused after it (If.exports), so C block scoping cannot follow
     # the IR's; the zero initializers keep -Wmaybe-uninitialized quiet and cost nothing
     decls: dict[str, str] = field(default_factory=dict)
+    uses: dict[ir.Temp, int] | None = None       # use counts over the whole function (chunking)
+    chunks: list[str] | None = None              # chunk functions made while emitting (C text)
+    params: dict[ir.Temp, str] = field(default_factory=dict)   # the function's parameters, C types
 
     def declare(self, t: ir.Temp, ctype_: str, n: int = 0) -> str:
         name = self.name(t)
@@ -226,9 +229,93 @@ class FuncEmitter:
 
     def body(self, body: ir.Body) -> list[C.CStmt]:
         out: list[C.CStmt] = []
+        run: list[ir.Let] = []
         for s in body:
+            if isinstance(s, ir.Let) and self.chunks is not None:
+                run.append(s)
+                continue
+            out.extend(self.let_run(run))
+            run = []
             out.extend(self.stmt(s))
+        out.extend(self.let_run(run))
         return out
+
+    # ------------------------------------------------------------ chunking
+    # A C compiler's register allocation costs more than linearly in the length of
+    # straight-line code (gcc's LRA: 2.1 of the 4 s of the crease renderer's build,
+    # one 9,000-statement block).  A run of more than CHUNK_MIN Lets is therefore
+    # emitted as calls of noinline functions of about CHUNK Lets each: the values a
+    # piece needs are its parameters, the values later code needs come back through
+    # pointers.  The arithmetic is the same, in the same order: bit-identical results.
+
+    def let_run(self, run: list[ir.Let]) -> list[C.CStmt]:
+        if len(run) < CHUNK_MIN:
+            return [c for s in run for c in self.stmt(s)]
+        out: list[C.CStmt] = []
+        pieces = -(-len(run) // CHUNK)
+        size = -(-len(run) // pieces)
+        for k in range(0, len(run), size):
+            out.extend(self.chunk(run[k:k + size]))
+        return out
+
+    def chunk(self, piece: list[ir.Let]) -> list[C.CStmt]:
+        defined = {s.dst for s in piece}
+        inner: dict[ir.Temp, int] = {}
+        for s in piece:
+            for a in s.args:
+                inner[a] = inner.get(a, 0) + 1
+        imports = sorted({a for s in piece for a in s.args if a not in defined}, key=lambda t: t.id)
+        exports = [s.dst for s in piece if self.uses.get(s.dst, 0) > inner.get(s.dst, 0)]
+        sub = FuncEmitter(self.kind, depth=self.depth)
+        stmts = [c for s in piece for c in sub.stmt(s)]
+        name = f"dcc_chunk{len(self.chunks)}"
+        params = ["const dcc_globals_t *restrict G", "dcc_ctx *X"]
+        call = ["G", "X"]
+        for t in imports:
+            params.append(self._param(t))
+            call.append(self.name(t))
+        # scalar exports come back through one array per C type, local to the call
+        # (copied into the caller's temps after it), so the caller's temps never have
+        # their address taken; array exports are written into the caller's array
+        groups: dict[str, list[str]] = {}
+        after: list[C.CStmt] = []
+        for t in exports:
+            n = self.name(t)
+            decl = sub.decls[n]
+            self.decls[n] = decl
+            ty, size = _decl_type(decl)
+            if size:
+                params.append(f"{ty} *restrict o_{n}")
+                stmts.append(C.Line(f"memcpy(o_{n}, {n}, sizeof {n});"))
+                call.append(n)
+                continue
+            g = groups.setdefault(ty, [])
+            gi = list(groups).index(ty)
+            after.append(C.Line(f"{n} = {_export_array(len(self.chunks), gi, ty)}[{len(g)}];"))
+            stmts.append(C.Line(f"o_{gi}[{len(g)}] = {n};"))
+            g.append(n)
+        decls = []
+        for i, (ty, names) in enumerate(groups.items()):
+            arr = _export_array(len(self.chunks), i, ty)
+            params.append(f"{ty} *restrict o_{i}")
+            call.append(arr)
+            decls.append(C.Line(f"{ty} {arr}[{len(names)}];"))
+        body = [C.Line("(void)G;"), C.Line("(void)X;")] + sub.temp_decls() + stmts
+        sig = f"static __attribute__((noinline)) void {name}({', '.join(params)})"
+        self.chunks.append(C.print_func(C.Func(sig, C.Block(tuple(body)))))
+        return [C.Block(tuple(decls) + (C.Line(f"{name}({', '.join(call)});"),) + tuple(after))]
+
+    def _param(self, t: ir.Temp) -> str:
+        n = self.name(t)
+        if t in self.params:
+            return f"{self.params[t]} {n}"
+        decl = self.decls.get(n)
+        if decl is None:
+            raise InternalError(f"c: chunk import {n} has no declaration")
+        ty, size = _decl_type(decl)
+        if size:
+            return f"const {ty} *restrict {n}"
+        return f"{ty}{'' if ty.endswith('*') else ' '}{n}"
 
     def stmt(self, s: ir.Stmt) -> list[C.CStmt]:
         match s:
@@ -481,6 +568,26 @@ def _decl(ty: object, name: str) -> str:
     return f"{ctype(scalar_of(ty))} {name}{f'[{n}]' if n else ''};"
 
 
+CHUNK_MIN = 1000   # straight-line Lets before a run is split into functions
+CHUNK = 500       # Lets per function
+
+
+def _export_array(chunk: int, group: int, ty: str) -> str:
+    return f"cx{chunk}_{group}"
+
+
+def _decl_type(decl: str) -> tuple[str, int]:
+    """(C type, array length or 0) of a temp declaration made by FuncEmitter.declare."""
+    head = decl.split("=")[0].strip().rstrip(";").strip()
+    if head.endswith("]"):
+        base, _, n = head[:-1].partition("[")
+        ty = base.rsplit(" ", 1)[0]
+        return ty, int(n)
+    if "*" in head:
+        return head[:head.rindex("*") + 1].strip(), 0
+    return head.rsplit(" ", 1)[0], 0
+
+
 def wide_state(mod: ir.Module) -> set[str]:
     """State variables stored in double (dcc.lowir.widen_state): their LowIR
     component slots have the wide real type."""
@@ -562,10 +669,20 @@ def emit_module(mod: ir.Module, source_name: str, with_main: bool = True) -> str
     defined = [f for f in mod.funcs if f.name in sigs]
     parts += [sigs[f.name][1] + ";" for f in defined]
     parts.append("")
+    chunks: list[str] = []
     for f in defined:
         kind, sig = sigs[f.name]
-        fe = FuncEmitter(kind)
+        uses: dict[ir.Temp, int] = {}
+        for st in ir.walk(f.body):
+            for a in ir.uses(st):
+                uses[a] = uses.get(a, 0) + 1
+        first = len(chunks)
+        fe = FuncEmitter(kind, uses=uses, chunks=chunks,
+                         params={p: ctype(p.ty) for p in f.params})
         stmts = fe.body(f.body)
+        for c in chunks[first:]:
+            parts.append(c)
+            parts.append("")
         if kind == "update":
             stmts.append(C.Line("return DCC_ACTIVE;"))
         body = fe.local_decls() + fe.temp_decls() + stmts
