@@ -43,6 +43,7 @@ class Fuser:
         _count_uses(func.body, self.uses)
         self.defs: dict[ir.Temp, tuple[ir.Let, int]] = {}
         self.stats = stats
+        self.dtail: dict[ir.Temp, int] = {}     # field temp -> k: its last k indices are derivatives
 
     def body(self, body: ir.Body, depth: int) -> ir.Body:
         out: list[ir.Stmt] = []
@@ -63,6 +64,11 @@ class Fuser:
     def fuse(self, s: ir.Let, depth: int) -> ir.Let:
         e: E.Ein = s.attr("ein")
         args = list(s.args)
+        sym = self.derivative_tail(e, args)
+        if isinstance(s.dst.ty, FieldTy):
+            if sym:
+                self.dtail[s.dst] = sym
+            sym = 0
         changed = True
         while changed:
             changed = False
@@ -83,8 +89,37 @@ class Fuser:
         for p in e.params:
             if isinstance(p, E.FldParam):
                 raise InternalError("high-normalize: a field argument has no static definition")
-        attrs = tuple((k, v) for k, v in s.attrs if k != "ein")
+        attrs = tuple((k, v) for k, v in s.attrs if k not in ("ein", "sym"))
+        if sym:
+            attrs += (("sym", sym),)
+            self.stats["symmetric"] += 1
         return ir.Let(s.dst, "ein", tuple(args), (("ein", e),) + attrs)
+
+    def derivative_tail(self, e: E.Ein, args: list[ir.Temp]) -> int:
+        """k when the last k output indices of e are derivative indices (∇⊗ applied k
+        times, to a field that does not depend on them), before substitution: then
+        they are interchangeable, since derivatives commute.  For a field Let this is
+        recorded (self.dtail); for a probe of such a field it becomes the Let's "sym"
+        attribute, and lowering computes one component per sorted index tuple."""
+        n = len(e.index)
+        t = e.body
+        probe = isinstance(t, E.Probe)
+        if probe:
+            t = t.e
+        dx: list = []
+        while isinstance(t, E.Apply):
+            dx = list(t.dx) + dx
+            t = t.e
+        if not isinstance(t, E.Field) or (probe and dx):
+            return 0
+        m = len(t.alpha)
+        if tuple(t.alpha) != tuple(E.V(i) for i in range(m)) or tuple(dx) != tuple(E.V(i) for i in range(m, n)):
+            return 0
+        k = len(dx) + self.dtail.get(args[t.p], 0) if t.p < len(args) else 0
+        k = min(k, n)
+        if k < (2 if probe else 1) or len(set(e.index[n - k:])) != 1:
+            return 0
+        return k
 
     def merge_params(self, e: E.Ein, args: list[ir.Temp]) -> tuple[E.Ein, list[ir.Temp]]:
         """One parameter per distinct argument: after substitution the same image (or

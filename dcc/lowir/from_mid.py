@@ -251,7 +251,7 @@ class Lowerer:
                 return self.world_step(s.attr("world"), args[0], args[1], s.dst.ty, lb)
             case "ein":
                 e = s.attr("ein")
-                return self.ein(e, args, lb, WREAL if wide_formula(e) else REAL)
+                return self.ein(e, args, lb, WREAL if wide_formula(e) else REAL, s.attr("sym") or 0)
             case "cons" | "seq_cons":
                 shape = (len(args),) + args[0].shape
                 return LV(shape, tuple(t for a in args for t in a.elems))
@@ -356,15 +356,24 @@ class Lowerer:
 
     # ------------------------------------------------------------ EIN
 
-    def ein(self, e: E.Ein, args: list[LV], lb: LowBuilder, rty: object = REAL) -> LV:
+    def ein(self, e: E.Ein, args: list[LV], lb: LowBuilder, rty: object = REAL, sym: int = 0) -> LV:
         """Unroll e over its index space in the real type rty (dcc.lowir.wide):
         for WREAL, arguments are converted once (r2w, hash-consed) and each
-        result component is rounded to dcc_real once (w2r)."""
+        result component is rounded to dcc_real once (w2r).  With sym = k, the last
+        k indices are interchangeable (dcc.highir.normalize._symmetric_tail): a
+        component whose last k indices are not sorted is the sorted one's value."""
         out = []
         self.memo, self.free = {}, {}   # keyed by id(): the terms of e stay alive meanwhile
         self.rty = rty
+        first: dict[tuple, int] = {}
         try:
             for idx in product(*(range(n) for n in e.index)):
+                if sym:
+                    canon = idx[:len(idx) - sym] + tuple(sorted(idx[len(idx) - sym:]))
+                    if canon != idx:
+                        out.append(out[first[canon]])
+                        continue
+                    first[idx] = len(out)
                 env = dict(enumerate(idx))
                 v = self.term(e.body, env, args, lb)
                 out.append(v if rty == REAL else self.narrow(v, lb))

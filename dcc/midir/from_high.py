@@ -172,7 +172,8 @@ class Expander:
             repl[key] = (len(params) - 1, img.ty.dim == 1)
         body = _replace_probes(e.body, repl)
         e2 = _compact(E.Ein(tuple(params), e.index, body), args)
-        b.emit(ir.Let(s.dst, "ein", tuple(e2[1]), (("ein", e2[0]),)))
+        sym = (("sym", s.attr("sym")),) if s.attr("sym") else ()
+        b.emit(ir.Let(s.dst, "ein", tuple(e2[1]), (("ein", e2[0]),) + sym))
 
     def probe(self, site: ProbeSite, k: int, b: ir.Builder, memo: dict) -> ir.Temp:
         img, kern = site.img, KERNELS[site.kernel]
