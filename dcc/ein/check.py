@@ -4,7 +4,7 @@
 
 * every parameter reference names a parameter of the right kind (Tensor -> TenParam,
   Field -> FldParam, Conv -> ImgParam and KrnParam, Probe position -> TenParam of
-  shape [d], or [] in 1-D);
+  shape [d], or [] in 1-D); a closed-form position's index fits its dimension;
 * component indices match the parameter's rank, and every index fits the axis it
   indexes: a constant is in range, a variable's range (free: `index`, bound: its
   Sum) lies inside the axis; derivative indices fit the field dimension; ε and δ
@@ -19,6 +19,7 @@ from .terms import (
     Apply,
     C,
     Conv,
+    Coord,
     Delta,
     Ein,
     Eps2,
@@ -73,6 +74,10 @@ def _check(t: Term, ein: Ein, ranges: Ranges, errors: list[str], dim: int | None
                     errors.append(f"image V{img} of dimension {param.dim} probed in dimension {dim}")
                 for i in dx:
                     _fits(i, param.dim, ranges, errors, f"derivative of V{img}")
+        case Coord(d, i):
+            _fits(i, d, ranges, errors, "the position")
+            if dim is not None and d != dim:
+                errors.append(f"a {d}-D position probed in dimension {dim}")
         case Apply(dx, e):
             for d in _field_dims(ein, e):
                 for i in dx:
@@ -93,7 +98,8 @@ def _check(t: Term, ein: Ein, ranges: Ranges, errors: list[str], dim: int | None
 def _field_dims(ein: Ein, t: Term) -> set[int]:
     """Dimensions of the fields and images referenced in t."""
     refs = [x.p for x in walk(t) if isinstance(x, Field)] + [x.img for x in walk(t) if isinstance(x, Conv)]
-    return {ein.params[p].dim for p in refs if 0 <= p < len(ein.params) and hasattr(ein.params[p], "dim")}
+    dims = {ein.params[p].dim for p in refs if 0 <= p < len(ein.params) and hasattr(ein.params[p], "dim")}
+    return dims | {x.dim for x in walk(t) if isinstance(x, Coord)}
 
 
 def _kind(ein: Ein, p: int, cls: type, errors: list[str]):

@@ -1,7 +1,8 @@
 """Derivative pushing: rules for Apply(∂_dx, e) (reference section 1.7, `derivative.sml`).
 
 Expects children normalised. Each rule moves one derivative index one level
-down: onto a convolution's kernel (∂ Conv(V,α,H,d) = Conv(V,α,H,d·dx)), through
+down: onto a convolution's kernel (∂ Conv(V,α,H,d) = Conv(V,α,H,d·dx)), onto the
+position of a closed-form field (∂_j x_i = δ_ij), through
 the linear operators, and by the product, quotient and chain rules. Terms that do
 not vary with the position (constants, δ, ε, tensors, lifted tensors, probes)
 have derivative 0. Guarantees: the only Apply left is Apply(dx, Field(p, α)), a
@@ -22,6 +23,8 @@ from .terms import (
     Apply,
     Clamp,
     Conv,
+    Coord,
+    Delta,
     Div,
     Field,
     Neg,
@@ -40,7 +43,8 @@ HALF = num(Fraction(1, 2))
 
 @rule(Apply)
 def apply_trivial(t: Apply) -> Term | None:
-    """∂_[] e = e; ∂ c = 0 for position-independent c; ∂_dx Conv_d = Conv_{d·dx}; ∂_a ∂_b F = ∂_{ba} F."""
+    """∂_[] e = e; ∂ c = 0 for position-independent c; ∂_dx Conv_d = Conv_{d·dx}; ∂_a ∂_b F = ∂_{ba} F;
+    ∂_j x_i = δ_ij."""
     match t:
         case Apply((), e):
             return e
@@ -50,6 +54,8 @@ def apply_trivial(t: Apply) -> Term | None:
             return Conv(img, alpha, krn, d + dx)
         case Apply(dx, Apply(d, Field() as f)):
             return Apply(d + dx, f)
+        case Apply((j,), Coord(_, i)):
+            return Delta(i, j)
     return None
 
 

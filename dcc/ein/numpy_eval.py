@@ -12,8 +12,9 @@ parameter:
 * `FldParam`: not allowed; fields must be substituted first.
 
 A `Probe(e, pos)` evaluates the field term e pointwise at the world position
-held by parameter `pos`. `Conv(img, α, krn, dx)` at x is computed from the
-kernel formula in index space:
+held by parameter `pos` (a closed-form field's `Coord(d, i)` is its component
+i). `Conv(img, α, krn, dx)` at x is computed from the kernel formula in index
+space:
 
     n = floor(x_idx), f = x_idx - n,
     F(x) = Σ_{o ∈ [1-s, s]^d} V[n + o]_α Π_a h^(k_a)(f_a - o_a),
@@ -45,6 +46,7 @@ from .terms import (
     Clamp,
     Const,
     Conv,
+    Coord,
     Delta,
     Div,
     Ein,
@@ -177,6 +179,10 @@ class _Evaluator:
                 return self.term(e, env, None)
             case Probe(e, pos):
                 return self.term(e, env, pos)
+            case Coord(dim, i):
+                if point is None:
+                    raise ValueError("evaluate: a closed-form position outside any Probe")
+                return np.atleast_1d(self.args[point])[_resolve(i, env)]
             case Conv(img, alpha, krn, dx):
                 if point is None:
                     raise ValueError("evaluate: a Conv outside any Probe")

@@ -25,6 +25,7 @@ from .terms import (
     C,
     Clamp,
     Conv,
+    Coord,
     Delta,
     Div,
     Ein,
@@ -269,6 +270,13 @@ def select(shape: Shape, spec: Sequence[int | None], field_dim: int | None = Non
     return _mk([_ten(shape)], tuple(index), Tensor(0, tuple(alpha)), field_dim)
 
 
+def cons(n: int, shape: Shape, field_dim: int | None = None) -> Ein:
+    """λ(A_0..A_{n-1})⟨Σ_k δ_{i,k}·A_k α⟩_[n,σ]: [A_0, ..., A_{n-1}], the new index first."""
+    a = free_alpha(len(shape), 1)
+    body = Add(tuple(Prod((Delta(V(0), C(k)), Tensor(k, a))) for k in range(n)))
+    return _mk([_ten(shape)] * n, (n, *shape), body, field_dim)
+
+
 # ---- fields --------------------------------------------------------------------------------
 
 
@@ -277,6 +285,13 @@ def lift(shape: Shape, dim: int) -> Ein:
     del dim  # the dimension is carried by the consumer's FldParam
     a = free_alpha(len(shape))
     return Ein((_ten(shape),), tuple(shape), Lift(Tensor(0, a)))
+
+
+def coord(dim: int) -> Ein:
+    """λ()⟨x_i⟩_[d]: the position as a field (closed-form fields); a scalar in 1-D."""
+    if dim == 1:
+        return Ein((), (), Coord(1, C(0)))
+    return Ein((), (dim,), Coord(dim, V(0)))
 
 
 def conv(dim: int, shape: Shape) -> Ein:
@@ -335,8 +350,8 @@ def probe(dim: int, shape: Shape) -> Ein:
 TEMPLATES: dict[str, Callable[..., Ein]] = {
     f.__name__: f
     for f in (
-        param, add, sub, neg, scale, div_scalar, mul, modulate, pow_int, op1, clamp, zeros,
+        param, add, sub, neg, cons, scale, div_scalar, mul, modulate, pow_int, op1, clamp, zeros,
         identity, inner, outer, colon, cross, norm, normalize, trace, det, transpose, select,
-        lift, conv, grad, diff_outer, divergence, curl, probe,
+        lift, coord, conv, grad, diff_outer, divergence, curl, probe,
     )
 }

@@ -20,6 +20,7 @@ from .terms import (
     Clamp,
     Const,
     Conv,
+    Coord,
     Delta,
     Div,
     Ein,
@@ -48,6 +49,7 @@ from .terms import (
 _TOKEN = re.compile(r"\s*(?:(\d+(?:\.\d+)?(?:/\d+)?)|([A-Za-z][A-Za-z0-9]*)|(\.\.|[-+*/^()\[\],<>_=!]))")
 _REF = re.compile(r"([TFVH])(\d+)$")
 _VAR = re.compile(r"i(\d+)$")
+_COORD = re.compile(r"X(\d)$")
 
 
 class EinSyntaxError(ValueError):
@@ -204,6 +206,10 @@ class _Parser:
             p = int(m.group(2))
             alpha = self.alpha() if self.peek() == "[" else ()
             return Tensor(p, alpha) if m.group(1) == "T" else Field(p, alpha)
+        m = _COORD.match(tok)
+        if m:
+            (i,) = self.alpha()
+            return Coord(int(m.group(1)), i)
         return self.call(tok)
 
     def call(self, name: str) -> Term:

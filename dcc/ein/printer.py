@@ -8,12 +8,14 @@ All three are total. `to_text` output is read back by `parser.parse_ein` /
     term   a * b * c  |  a / b
     unary  -u  |  power                 (-2 is a constant, -(2) the negation of one)
     power  atom ^ n  |  atom ^ -n
-    atom   2  3/4  T0[i0,1]  F1  conv(V0[i0], H1, [i2])  delta(i0,i1)  eps(i0,i1,i2)
+    atom   2  3/4  T0[i0,1]  F1  conv(V0[i0], H1, [i2])  X3[i0]  delta(i0,i1)  eps(i0,i1,i2)
            eps2(i0,i1)  lift(e)  D[i0,i1](e)  probe(e, T2)  sum[i3=0..2](e)
            sqrt(e) ... sgn(e)  clamp(lo, hi, x)  (expr)
 
 Index variables print as i<n>, constant indices as integers. Parameter
-references carry their kind letter: T tensor, F field, V image, H kernel.
+references carry their kind letter: T tensor, F field, V image, H kernel;
+X<d>[i] is component i of the position of a closed-form field of dimension d
+(x_i in Unicode and LaTeX).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from .terms import (
     Clamp,
     Const,
     Conv,
+    Coord,
     Delta,
     Div,
     Ein,
@@ -93,6 +96,9 @@ class Style:
     def call(self, name: str, *args: str) -> str:
         return f"{name}({', '.join(args)})"
 
+    def coord(self, t: Coord) -> str:
+        return f"X{t.dim}[{self.index(t.i)}]"
+
     def indices(self, name: str, ix: tuple) -> str:
         return f"{name}({','.join(self.index(i) for i in ix)})"
 
@@ -156,6 +162,9 @@ class UnicodeStyle(Style):
         d = "∂_{" + ",".join(self.index(i) for i in t.dx) + "}" if t.dx else ""
         return f"{self.ref('V', t.img, t.alpha)}⊛{d}H{t.krn}"
 
+    def coord(self, t: Coord) -> str:
+        return f"x_{{{self.index(t.i)}}}"
+
     def indices(self, name: str, ix: tuple) -> str:
         glyph = {"delta": "δ", "eps": "ε", "eps2": "ε"}[name]
         return glyph + "_{" + ",".join(self.index(i) for i in ix) + "}"
@@ -209,6 +218,9 @@ class LatexStyle(Style):
     def conv(self, t: Conv) -> str:
         d = "\\partial_{" + " ".join(self.index(i) for i in t.dx) + "}" if t.dx else ""
         return f"({self.ref('V', t.img, t.alpha)} \\circledast {d}H_{{{t.krn}}})"
+
+    def coord(self, t: Coord) -> str:
+        return f"x_{{{self.index(t.i)}}}"
 
     def call(self, name: str, *args: str) -> str:
         return f"\\mathrm{{{name}}}\\left({', '.join(args)}\\right)"
@@ -280,6 +292,8 @@ def _render(t: Term, st: Style) -> str:
             return st.ref("F", p, alpha)
         case Conv():
             return st.conv(t)
+        case Coord():
+            return st.coord(t)
         case Delta(i, j):
             return st.indices("delta", (i, j))
         case Epsilon(i, j, k):

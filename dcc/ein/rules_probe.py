@@ -3,7 +3,8 @@
 Expects children normalised (so every derivative under a probe already sits on a
 Conv or a bare Field). Probing is evaluation at one point, so it commutes with
 every pointwise operator and with Σ; a lifted tensor, and any term that is not a
-field, is its own probe. Guarantees: every Probe left is Probe(Conv(..), pos), or,
+field, is its own probe; the position field of a closed-form field probed at x is
+x. Guarantees: every Probe left is Probe(Conv(..), pos), or,
 for an unsubstituted field parameter, Probe(Field(..), pos) or
 Probe(Apply(dx, Field(..)), pos).
 """
@@ -11,15 +12,17 @@ Probe(Apply(dx, Field(..)), pos).
 from __future__ import annotations
 
 from .rulebook import rule
-from .terms import Add, Clamp, Div, Lift, Neg, Op1, PowInt, Probe, Prod, Sub, Sum, Term
+from .terms import Add, Clamp, Coord, Div, Lift, Neg, Op1, PowInt, Probe, Prod, Sub, Sum, Tensor, Term
 from .traverse import is_field_term
 
 
 @rule(Probe)
 def probe_static(t: Probe) -> Term | None:
-    """Probe(Lift e, x) = e; Probe(c, x) = c for a term c that is not a field."""
+    """Probe(Lift e, x) = e; Probe(x_i, x) = x_i; Probe(c, x) = c for a term c that is not a field."""
     if isinstance(t.e, Lift):
         return t.e.e
+    if isinstance(t.e, Coord):
+        return Tensor(t.pos, (t.e.i,) if t.e.dim > 1 else ())
     return None if is_field_term(t.e) else t.e
 
 

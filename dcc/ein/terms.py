@@ -223,6 +223,15 @@ class Conv:
 
 
 @node
+class Coord:
+    """Component i of the position x, as a field of dimension dim: the identity
+    field x ↦ x_i that closed-form field functions are built from (i is C(0) in 1-D)."""
+
+    dim: int
+    i: Index
+
+
+@node
 class Apply:
     """∂/∂x_{dx} of the field term e (one derivative per index in dx)."""
 
@@ -313,7 +322,7 @@ class Prod:
 
 
 Term: TypeAlias = (
-    Const | Tensor | Field | Delta | Epsilon | Eps2 | Lift | Conv | Apply | Probe | Sum
+    Const | Tensor | Field | Delta | Epsilon | Eps2 | Lift | Conv | Coord | Apply | Probe | Sum
     | Neg | Op1 | PowInt | Sub | Div | Clamp | Add | Prod
 )
 

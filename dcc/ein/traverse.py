@@ -17,6 +17,7 @@ from .terms import (
     C,
     Clamp,
     Conv,
+    Coord,
     Delta,
     Div,
     Eps2,
@@ -116,6 +117,8 @@ def own_indices(t: Term) -> tuple[Index, ...]:
             return alpha + dx
         case Apply(dx, _):
             return dx
+        case Coord(_, i):
+            return (i,)
         case Delta(i, j) | Eps2(i, j):
             return (i, j)
         case Epsilon(i, j, k):
@@ -141,6 +144,8 @@ def map_own_indices(t: Term, fn: Callable[[Index], Index]) -> Term:
             return Conv(img, new[: len(alpha)], krn, new[len(alpha):])
         case Apply(_, e):
             return Apply(new, e)
+        case Coord(dim, _):
+            return Coord(dim, new[0])
         case Delta():
             return Delta(*new)
         case Eps2():
@@ -262,9 +267,9 @@ def sort_key(i: Index) -> tuple[int, int]:
 
 @lru_cache(maxsize=1 << 16)
 def varies(t: Term) -> bool:
-    """Whether t depends on the position: a Field/Conv/Apply outside any Probe or Lift."""
+    """Whether t depends on the position: a Field/Conv/Coord/Apply outside any Probe or Lift."""
     match t:
-        case Field() | Conv() | Apply():
+        case Field() | Conv() | Coord() | Apply():
             return True
         case Probe() | Lift():
             return False
@@ -273,9 +278,9 @@ def varies(t: Term) -> bool:
 
 @lru_cache(maxsize=1 << 16)
 def is_field_term(t: Term) -> bool:
-    """Whether t is field-valued: it holds a Field/Conv/Lift/Apply outside any Probe."""
+    """Whether t is field-valued: it holds a Field/Conv/Coord/Lift/Apply outside any Probe."""
     match t:
-        case Field() | Conv() | Apply() | Lift():
+        case Field() | Conv() | Coord() | Apply() | Lift():
             return True
         case Probe():
             return False
