@@ -412,7 +412,8 @@ class InputDecl:
 @dataclass(frozen=True, slots=True)
 class GlobalDecl:
     """A global variable, field or constant: `field#2(3)[] F = bspln3 ⊛ vol;`
-    (`const` in 2.0 sets is_const)."""
+    (`const` in 2.0 sets is_const).  A 2.0 closed-form field function
+    `field#k(d)[s] F(vec3 x) = e;` has its parameter in `param` and e in `init`."""
 
     span: Span
     type: TypeExpr
@@ -420,6 +421,7 @@ class GlobalDecl:
     init: Expr | None
     is_const: bool = False
     ty: Type | None = None
+    param: Param | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -83,6 +83,7 @@ class Translator:
     inputs: dict[str, ir.Slot] = field(default_factory=dict)
     globals: dict[str, ir.Slot] = field(default_factory=dict)
     field_defs: dict[str, A.Expr] = field(default_factory=dict)
+    closed_forms: dict[str, A.GlobalDecl] = field(default_factory=dict)  # field F(x) = e;
     funcs: dict[str, A.FuncDecl] = field(default_factory=dict)
     state: dict[str, ir.Slot] = field(default_factory=dict)
     bool_defs: dict[ir.Temp, tuple] = field(default_factory=dict)
@@ -164,8 +165,9 @@ class Translator:
                                          lambda bb, cc: self.expr(o, bb, cc), e.ty, b, ctx)
             case A.TensorCons(elems=es):
                 args = [self.expr(x, b, ctx) for x in es]
-                if isinstance(e.ty, FieldTy):
-                    return self.ein(b, "field_cons", args, {}, e.ty, ctx, e.span)
+                fty = e.ty if isinstance(e.ty, FieldTy) else _field_result(e.ty, args)
+                if fty is not None:
+                    return self.ein(b, "field_cons", args, {}, fty, ctx, e.span)
                 return b.let(e.ty, "cons", tuple(args))
             case A.SeqCons(elems=es):
                 args = [self.expr(x, b, ctx) for x in es]
@@ -195,11 +197,27 @@ class Translator:
         if e.name in self.field_defs:
             # rematerialize the field's definition in the global scope
             gctx = Ctx(self.global_env(), ctx.cache, ctx.facts)   # slot values are shared
+            cf = self.closed_forms.get(e.name)
+            if cf is not None:
+                return self.closed_form(cf, b, gctx)
             return self.expr(self.field_defs[e.name], b, gctx)
         slot = self.globals.get(e.name) or self.inputs.get(e.name)
         if slot is None:
             raise unsupported(e.span, f"variable '{e.name}' of kind '{e.kind}'")
         return self.read_slot(slot, b, ctx)
+
+    def closed_form(self, d: A.GlobalDecl, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        """A closed-form field function as a field: its body with the parameter bound
+        to the position field x (EIN `Coord`); every operation on a value that depends
+        on x is the field form of its operator (see `prim`), other values are lifted."""
+        assert isinstance(d.ty, FieldTy) and d.param is not None and d.init is not None
+        dim = d.ty.dim
+        xty = FieldTy(None, dim, (dim,) if dim > 1 else ())
+        ctx.env[d.param.name] = self.ein(b, "coord", [], {"dim": dim}, xty, ctx, d.span)
+        v = self.expr(d.init, b, ctx)
+        if not isinstance(v.ty, FieldTy):       # a body that does not depend on x
+            v = self.ein(b, "lift", [v], {"dim": dim}, d.ty, ctx, d.span)
+        return v
 
     def global_env(self) -> dict[str, object]:
         env: dict[str, object] = {}
@@ -277,14 +295,14 @@ class Translator:
                                       "a reduction")
         if op == "fn1":
             if isinstance(args[0].ty, FieldTy):
-                return self.ein(b, "fn1", args, attrs, e.ty, ctx, e.span)
+                return self.ein(b, "fn1", args, attrs, _field_result(e.ty, args) or e.ty, ctx, e.span)
             return b.let(e.ty, "fn1", tuple(args), tuple(sorted(attrs.items())))
         if op in self.SCALAR_OPS:
             # int arithmetic is checked at run time (overflow, division by zero): its site names it
             site = (("site", self.site(e.span)),) if op in CHECKED_INT_OPS else ()
             return b.let(e.ty, op, tuple(args), tuple(sorted(attrs.items())) + site)
         if op in self.TENSOR_OPS:
-            return self.ein(b, op, args, attrs, e.ty, ctx, e.span)
+            return self.ein(b, op, args, attrs, _field_result(e.ty, args) or e.ty, ctx, e.span)
         raise unsupported(e.span, f"operator '{op}'")
 
     def logical(self, e: A.Prim, b: ir.Builder, ctx: Ctx) -> ir.Temp:
@@ -607,6 +625,8 @@ class Translator:
             if isinstance(d, A.GlobalDecl):
                 if isinstance(d.ty, FieldTy | KernelTy):
                     self.field_defs[d.name] = d.init
+                    if d.param is not None:
+                        self.closed_forms[d.name] = d
                     continue
                 slot = ir.Slot("global", d.name, d.ty)
                 self.globals[d.name] = slot
@@ -729,6 +749,16 @@ def _run_start_first(start: A.Method) -> A.Stmt:
     flag = A.Var(sp, STARTED, "state", BOOL)
     set_flag = A.Assign(sp, STARTED, "=", A.BoolLit(sp, True, BOOL))
     return A.If(sp, A.Prim(sp, "not", (flag,), (), BOOL), A.Block(sp, (set_flag, start.body)), None)
+
+
+def _field_result(ty: Type, args: list[ir.Temp]) -> FieldTy | None:
+    """In a closed-form field's body, an operation typed tensor[σ] with a field
+    argument (one that depends on the position) computes a field(d)[σ]."""
+    if isinstance(ty, TensorTy):
+        dims = [a.ty.dim for a in args if isinstance(a.ty, FieldTy)]
+        if dims:
+            return FieldTy(None, dims[0], ty.shape)
+    return None
 
 
 def _nodes(node: object):

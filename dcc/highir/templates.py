@@ -91,6 +91,10 @@ def ein_for(op: str, arg_tys: list, attrs: dict, res_ty: object, span: Span) -> 
             e = ops.identity(int(attrs["dim"]))
         case "zeros":
             e = ops.zeros(rs)
+        case "field_cons":
+            e = ops.cons(len(arg_tys), rs[1:], fd)
+        case "coord":
+            e = ops.coord(int(attrs["dim"]))
         case "conv":
             e = ops.conv(res_ty.dim, rs)
         case "grad":

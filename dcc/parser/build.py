@@ -169,6 +169,9 @@ class AstBuilder(Transformer):
     def global_decl(self, c: list) -> A.GlobalDecl:
         return A.GlobalDecl(cover(c), c[0], c[1].value, after(c, "="))
 
+    def cfield_decl(self, c: list) -> A.GlobalDecl:
+        return A.GlobalDecl(cover(c), c[0], c[1].value, after(c, "="), param=c[3])
+
     def const_decl(self, c: list) -> A.GlobalDecl:
         return A.GlobalDecl(cover(c), c[1], c[2].value, after(c, "="), is_const=True)
 

@@ -17,6 +17,7 @@ from dataclasses import replace
 from dcc import ast as A
 from dcc.diagnostics import CompileError, Diagnostic, Span
 from dcc.typecheck import basis as B
+from dcc.typecheck.cfield import check_cfield
 from dcc.typecheck.env import ERR, Binding, Ctx, ErrTy, FuncInfo, Scopes, StrandInfo
 from dcc.typecheck.exprs import ExprChecker
 from dcc.types import (
@@ -185,6 +186,8 @@ class Checker(ExprChecker):
         return replace(d, default=default, ty=ty)
 
     def d_GlobalDecl(self, d: A.GlobalDecl) -> A.Decl:
+        if d.param is not None:
+            return check_cfield(self, d)
         ty = self.type_of(d.type)
         init = None
         if d.init is None:
