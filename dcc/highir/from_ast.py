@@ -268,7 +268,9 @@ class Translator:
             self.bool_defs[t] = ("not", args[0])
             return t
         if op == "inside":
-            imgs = field_images(e.args[1], self.field_defs)
+            # a closed-form field is built from no image (its body's names are tensors)
+            imgs = field_images(e.args[1], {n: v for n, v in self.field_defs.items()
+                                            if n not in self.closed_forms})
             t = b.let(BOOL, "inside", tuple(args), (("images", imgs),))
             self.bool_defs[t] = ("inside", args[0], imgs)
             return t
