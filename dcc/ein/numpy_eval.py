@@ -179,7 +179,7 @@ class _Evaluator:
                 return self.term(e, env, None)
             case Probe(e, pos):
                 return self.term(e, env, pos)
-            case Coord(dim, i):
+            case Coord(_, i):
                 if point is None:
                     raise ValueError("evaluate: a closed-form position outside any Probe")
                 return np.atleast_1d(self.args[point])[_resolve(i, env)]

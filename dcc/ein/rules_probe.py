@@ -12,7 +12,22 @@ Probe(Apply(dx, Field(..)), pos).
 from __future__ import annotations
 
 from .rulebook import rule
-from .terms import Add, Clamp, Coord, Div, Lift, Neg, Op1, PowInt, Probe, Prod, Sub, Sum, Tensor, Term
+from .terms import (
+    Add,
+    Clamp,
+    Coord,
+    Div,
+    Lift,
+    Neg,
+    Op1,
+    PowInt,
+    Probe,
+    Prod,
+    Sub,
+    Sum,
+    Tensor,
+    Term,
+)
 from .traverse import is_field_term
 
 

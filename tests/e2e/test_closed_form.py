@@ -40,7 +40,7 @@ def poly(x):
 
 
 def poly_third(x):
-    a, b, c = x
+    _, b, c = x
     t = np.zeros((3, 3, 3))
     for i, j, k in {(0, 0, 1), (0, 1, 0), (1, 0, 0)}:
         t[i, j, k] = 2
@@ -341,7 +341,7 @@ def test_mixed_with_image_field(compile_program, tmp_path):
         if o != "ev":
             close(got[o], np.array(want[o], dtype=np.float64), 1e-9, o)
     for x, ev in zip(xs, got["ev"].reshape(12, 3, 3)):   # eigenvectors, descending eigenvalues
-        w, vecs = np.linalg.eigh(poly(x)[2])
+        _, vecs = np.linalg.eigh(poly(x)[2])
         for k in range(3):
             assert abs(abs(ev[k] @ vecs[:, 2 - k]) - 1) < 1e-9
 

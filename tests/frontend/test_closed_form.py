@@ -81,8 +81,8 @@ def _errors(body: str, version: str = V2) -> list[str]:
     ("field(2)[] F(vec3 x) = x[0];", "2:14: the parameter 'x' of 2-D field 'F' must have type vec2"),
     ("field(3)[] F(vec3 x) = x[0] + o;", "2:31: closed-form field 'F' cannot use strand state 'o'"),
     ("field(3)[] F(vec3 x) = i * x[0];", "2:24: closed-form field 'F' cannot use strand state 'i'"),
-    ("field(3)[] F(vec3 x) = x;", "2:24: type mismatch in closed-form field 'F': its expression must "
-                                  "be real but is vec3"),
+    ("field(3)[] F(vec3 x) = x;", ("2:24: type mismatch in closed-form field 'F': its expression "
+                                   "must be real but is vec3")),
     ("field(3)[] F(vec3 x) = log(x[0]);", "2:24: closed-form field 'F': 'log' of a value"),
     ("field(3)[] F(vec3 x) = x[0]^x[1];", "2:24: closed-form field 'F': '^' with a real exponent"),
     ("field(3)[] F(vec3 x) = max(x[0], 1);", "2:24: closed-form field 'F': 'max' of a value"),
