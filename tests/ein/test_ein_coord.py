@@ -6,14 +6,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from dcc.ein import (
     ZERO,
+    Add,
     Apply,
     C,
+    Const,
     Coord,
     Delta,
+    Div,
     Ein,
+    Lift,
+    Op1,
+    PowInt,
+    Prod,
     Tensor,
     V,
     check_ein,
@@ -104,3 +113,45 @@ def test_gaussian_derivatives(dim: int) -> None:
             fd.append((plus - minus) / (2 * h))
         fd = np.stack(fd, axis=-1) if dim > 1 else fd[0]
         np.testing.assert_allclose(got[3], fd, rtol=0, atol=1e-7)
+
+
+# ---- property: random closed-form scalar fields of x in 3-D ----------------------------------
+
+_leaves = st.one_of(
+    st.integers(0, 2).map(lambda i: Coord(3, C(i))),
+    st.integers(-3, 3).map(lambda n: Lift(Const(n))),
+)
+
+
+def _node(children):
+    smooth = st.sampled_from(["sin", "cos", "atan"])
+    return st.one_of(
+        st.tuples(children, children).map(lambda ab: Add(ab)),
+        st.tuples(children, children).map(lambda ab: Prod(ab)),
+        st.tuples(children, children).map(lambda ab: Div(ab[0], Add((Lift(Const(2)), PowInt(ab[1], 2))))),
+        st.tuples(smooth, children).map(lambda fe: Op1(fe[0], fe[1])),
+        children.map(lambda e: Op1("sqrt", Add((Lift(Const(1)), PowInt(e, 2))))),
+        children.map(lambda e: Op1("exp", Op1("sin", e))),
+    )
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.recursive(_leaves, _node, max_leaves=8), st.integers(0, 2**32 - 1))
+def test_random_closed_forms_match_differences(body, seed) -> None:
+    """∇ and ∇⊗∇ of a random smooth closed form (normalized, then evaluated) equal
+    central differences (h = 1e-5) of its value and gradient; normalizing is idempotent."""
+    f = Ein((), (), body)
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-1, 1, size=3)
+    val, grad, hess = (normalize(probed(f, k)) if any(isinstance(t, Coord) for t in walk(body))
+                       else None for k in range(3))
+    if val is None:
+        return
+    assert normalize(grad) == grad and not normal_form_violations(hess)
+    h = 1e-5
+    fd_g = [(evaluate(val, [x + h * e]) - evaluate(val, [x - h * e])) / (2 * h) for e in np.eye(3)]
+    fd_h = [(evaluate(grad, [x + h * e]) - evaluate(grad, [x - h * e])) / (2 * h) for e in np.eye(3)]
+    g, H = evaluate(grad, [x]), evaluate(hess, [x])
+    scale = 1 + np.max(np.abs(H))
+    np.testing.assert_allclose(g, np.ravel(fd_g), rtol=0, atol=1e-6 * scale)
+    np.testing.assert_allclose(H, np.stack(fd_h, axis=-1), rtol=0, atol=1e-6 * scale)
