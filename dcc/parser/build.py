@@ -172,6 +172,11 @@ class AstBuilder(Transformer):
     def cfield_decl(self, c: list) -> A.GlobalDecl:
         return A.GlobalDecl(cover(c), c[0], c[1].value, after(c, "="), param=c[3])
 
+    def cfield_decl_bare(self, c: list) -> A.GlobalDecl:
+        """`F(x) = e`: the parameter's type (vecd, or real) follows from the field's."""
+        param = A.Param(tspan(c[3]), None, c[3].value)  # type: ignore[arg-type]
+        return A.GlobalDecl(cover(c), c[0], c[1].value, after(c, "="), param=param)
+
     def const_decl(self, c: list) -> A.GlobalDecl:
         return A.GlobalDecl(cover(c), c[1], c[2].value, after(c, "="), is_const=True)
 

@@ -1,4 +1,5 @@
-"""Closed-form field functions (Diderot 2.0): `field#k(d)[σ] F(vecd x) = e;`.
+"""Closed-form field functions (Diderot 2.0): `field#k(d)[σ] F(vecd x) = e;`
+(or `F(x) = e;`, the original compiler's spelling, x of type vecd, real when d = 1).
 
 The declaration is a global field F whose value at x is the tensor expression
 e (type tensor[σ]); `#k` omitted means infinitely differentiable.  e may use its
@@ -41,9 +42,9 @@ def check_cfield(ck, d: A.GlobalDecl) -> A.GlobalDecl:
         ck.error(d.type.span, f"closed-form function '{d.name}' must have a field type "
                               f"(field#k(d)[shape]), not {ty}")
         ty = ERR
-    pty = ck.type_of(d.param.type)
+    want = (REAL if ty.dim == 1 else TensorTy((ty.dim,))) if isinstance(ty, FieldTy) else ERR
+    pty = want if d.param.type is None else ck.type_of(d.param.type)   # F(x): implied
     if isinstance(ty, FieldTy) and not isinstance(pty, ErrTy):
-        want = REAL if ty.dim == 1 else TensorTy((ty.dim,))
         if pty != want:
             ck.error(d.param.type.span, f"the parameter '{d.param.name}' of {ty.dim}-D field "
                                         f"'{d.name}' must have type {want}, not {pty}")

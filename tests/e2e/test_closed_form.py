@@ -289,7 +289,7 @@ input image(3)[] img ("a 3-D image");
 input real s = 0.7;
 field#2(3)[] G = bspln3 ⊛ img;
 field(3)[] F(vec3 x) = exp(-(x•x)/s);
-field(3)[] Fpoly(vec3 x) = x[0]*x[0]*x[1] + 3*x[1]*x[2]^3 - 2*x[0] + 1;
+field(3)[] Fpoly(x) = x[0]*x[0]*x[1] + 3*x[1]*x[2]^3 - 2*x[0] + 1;
 field(3)[3] V(vec3 x) = [x[1], -x[0], x[2]*x[2]];
 strand S(int i, int j) {
   POS

@@ -32,6 +32,14 @@ def test_parsed_as_a_global_with_a_parameter() -> None:
     assert inf.type.k is None and inf.param.type.name == "real"
 
 
+def test_parameter_type_may_be_left_out() -> None:
+    """The original compiler's spelling F(x): x is vecd (real in 1-D)."""
+    prog = check(parse(V2 + "field#2(3)[] F(x) = x•x;\nfield(1)[] Q(t) = t*t;\n" + STRAND2, "p.diderot"))
+    f, q = prog.decls[0], prog.decls[1]
+    assert f.param.type is None and f.param.ty == VEC3 and f.ty == FieldTy(2, 3, ())
+    assert q.param.ty == REAL and q.init.ty == REAL
+
+
 def test_typed_declaration() -> None:
     prog = check(parse(DECLS + STRAND2, "p.diderot"))
     decls = {getattr(d, "name", None): d for d in prog.decls}
