@@ -44,15 +44,14 @@ def check_cfield(ck, d: A.GlobalDecl) -> A.GlobalDecl:
         ty = ERR
     want = (REAL if ty.dim == 1 else TensorTy((ty.dim,))) if isinstance(ty, FieldTy) else ERR
     pty = want if d.param.type is None else ck.type_of(d.param.type)   # F(x): implied
-    if isinstance(ty, FieldTy) and not isinstance(pty, ErrTy):
-        if pty != want:
-            ck.error(d.param.type.span, f"the parameter '{d.param.name}' of {ty.dim}-D field "
-                                        f"'{d.name}' must have type {want}, not {pty}")
-            pty = ERR
+    if isinstance(ty, FieldTy) and not isinstance(pty, ErrTy) and pty != want:
+        ck.error(d.param.type.span, f"the parameter '{d.param.name}' of {ty.dim}-D field "
+                                    f"'{d.name}' must have type {want}, not {pty}")
+        pty = ERR
     param = replace(d.param, ty=pty)
     body = d.init
     state = _state_names(ck.prog)
-    bad = [v for v in A_nodes(d.init) if isinstance(v, A.Var) and v.name in state
+    bad = [v for v in _ast_nodes(d.init) if isinstance(v, A.Var) and v.name in state
            and v.name != d.param.name and ck.scopes.lookup(v.name) is None]
     if bad:
         ck.error(bad[0].span, f"closed-form field '{d.name}' cannot use strand state "
@@ -77,7 +76,7 @@ def check_cfield(ck, d: A.GlobalDecl) -> A.GlobalDecl:
     return replace(d, param=param, init=body, ty=ty)
 
 
-def A_nodes(node: object):
+def _ast_nodes(node: object):
     """Every AST node under node (pre-order), node included."""
     stack = [node]
     while stack:
