@@ -30,6 +30,7 @@ from dcc import ast as A
 from dcc import ir
 from dcc.diagnostics import CompileError, Diagnostic, Span
 from dcc.highir.templates import ein_for, field_images
+from dcc.typecheck.cfield import has_field_form
 from dcc.typecheck.checker import returns
 from dcc.types import (
     BOOL,
@@ -158,11 +159,16 @@ class Translator:
             case A.Probe(field=f, pos=p):
                 ft = self.expr(f, b, ctx)
                 pt = self.expr(p, b, ctx)
+                if isinstance(pt.ty, FieldTy):
+                    raise _not_differentiable(e.span, "a probe")
                 return self.ein(b, "probe", [ft, pt], {}, e.ty, ctx, e.span)
             case A.Cond(cond=c, then=t, other=o):
                 ct = self.expr(c, b, ctx)
-                return self.branch_value(ct, lambda bb, cc: self.expr(t, bb, cc),
-                                         lambda bb, cc: self.expr(o, bb, cc), e.ty, b, ctx)
+                v = self.branch_value(ct, lambda bb, cc: self.expr(t, bb, cc),
+                                      lambda bb, cc: self.expr(o, bb, cc), e.ty, b, ctx)
+                if not isinstance(e.ty, FieldTy) and _field_args([b.stmts[-1].phis[0].then, b.stmts[-1].phis[0].other]):
+                    raise _not_differentiable(e.span, "a conditional expression")
+                return v
             case A.TensorCons(elems=es):
                 args = [self.expr(x, b, ctx) for x in es]
                 fty = e.ty if isinstance(e.ty, FieldTy) else _field_result(e.ty, args)
@@ -263,6 +269,9 @@ class Translator:
             img = self.expr(e.args[0], b, ctx)
             return b.let(e.ty, "border", (img,), (("ctl", attrs["ctl"]),))
         args = [self.expr(a, b, ctx) for a in e.args]
+        if op != "inside" and not isinstance(e.ty, FieldTy) and _field_args(args) \
+                and not has_field_form(op, attrs):
+            raise _not_differentiable(e.span, _OP_WORDS.get(op) or f"'{attrs.get('fn', op)}'")
         if op == "not":
             t = b.let(BOOL, "not", tuple(args))
             self.bool_defs[t] = ("not", args[0])
@@ -328,6 +337,11 @@ class Translator:
         if ctx.func_depth > 64:
             raise unsupported(e.span, "recursion")
         args = [self.expr(a, b, ctx) for a in e.args]
+        if isinstance(fd.body, A.Block) and _field_args(args):
+            raise CompileError(Diagnostic(e.span, f"function '{e.name}' has a block body; only "
+                                                  "functions defined as '= expression;' can be applied "
+                                                  "to a value that depends on a closed-form field's "
+                                                  "position", "error"))
         if ctx.outline and e.name in self.outlined:
             name = "fn:" + e.name
             if name not in self.outlined_funcs:
@@ -751,6 +765,21 @@ def _run_start_first(start: A.Method) -> A.Stmt:
     flag = A.Var(sp, STARTED, "state", BOOL)
     set_flag = A.Assign(sp, STARTED, "=", A.BoolLit(sp, True, BOOL))
     return A.If(sp, A.Prim(sp, "not", (flag,), (), BOOL), A.Block(sp, (set_flag, start.body)), None)
+
+
+_OP_WORDS = {"pow": "'^' with a real exponent", "lerp3": "lerp", "lerp5": "lerp"}
+
+
+def _field_args(args: list[ir.Temp]) -> bool:
+    return any(isinstance(a.ty, FieldTy) for a in args)
+
+
+def _not_differentiable(span: Span, what: str) -> CompileError:
+    """A closed-form field's body (through a function it calls) applies an operation
+    with no symbolic derivative to a value that depends on the position."""
+    return CompileError(Diagnostic(span, f"{what} of a value that depends on a closed-form "
+                                         "field's position cannot be differentiated symbolically",
+                                   "error"))
 
 
 def _field_result(ty: Type, args: list[ir.Temp]) -> FieldTy | None:

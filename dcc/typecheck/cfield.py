@@ -31,6 +31,11 @@ _NAMES = {"fn1": None, "fn2": None, "pow": "'^' with a real exponent", "inv": "i
           "lerp3": "lerp", "lerp5": "lerp", "clamp": "clamp", "evals": "evals", "evecs": "evecs"}
 
 
+def has_field_form(op: str, attrs: dict) -> bool:
+    """Whether the typed-tree op, applied to a value depending on x, is differentiable."""
+    return op in DIFFERENTIABLE or (op == "fn1" and str(attrs.get("fn")) in OP1_FUNCS)
+
+
 def check_cfield(ck, d: A.GlobalDecl) -> A.GlobalDecl:
     """Type-check a closed-form field function declaration (ck: the Checker)."""
     assert d.param is not None and d.init is not None
@@ -121,11 +126,16 @@ def _check_differentiable(ck, fname: str, x: str, body: A.Expr) -> None:
             return False
         if not depends(e) or isinstance(e, A.Var | A.TensorCons):
             return True
-        what = _what(e)
+        what = _what(e, ck.prog)
         if what is None:
             return True
-        ck.error(e.span, f"closed-form field '{fname}': {what} of a value that depends on "
-                         f"'{x}' cannot be differentiated symbolically")
+        if isinstance(e, A.FuncCall):
+            ck.error(e.span, f"closed-form field '{fname}': function '{e.name}' has a block body; "
+                             f"only functions defined as '= expression;' can be applied to a value "
+                             f"that depends on '{x}'")
+        else:
+            ck.error(e.span, f"closed-form field '{fname}': {what} of a value that depends on "
+                             f"'{x}' cannot be differentiated symbolically")
         return False
 
     visit(body)
@@ -144,20 +154,20 @@ def _children(e: object) -> list:
     return []
 
 
-def _what(e: object) -> str | None:
+def _what(e: object, prog: A.Program) -> str | None:
     """How a diagnostic names e when it is not differentiable, None when it is."""
     match e:
-        case A.Prim(op="fn1", attrs=attrs) | A.Prim(op="fn2", attrs=attrs):
-            fn = str(dict(attrs).get("fn"))
-            return None if e.op == "fn1" and fn in OP1_FUNCS else f"'{fn}'"
-        case A.Prim(op=op) if op in DIFFERENTIABLE:
+        case A.Prim(op=op, attrs=attrs) if has_field_form(op, dict(attrs)):
             return None
+        case A.Prim(op="fn1" | "fn2", attrs=attrs):
+            return f"'{dict(attrs).get('fn')}'"
         case A.Prim(op=op) if op[1:] in ("lt", "le", "gt", "ge", "eq", "ne"):
             return "a comparison"
         case A.Prim(op=op):
             return _NAMES.get(op) or f"'{op}'"
-        case A.FuncCall(name=n):
-            return f"a call of function '{n}'"
+        case A.FuncCall(name=n):      # inlined: its expression body is checked when translated
+            fd = next((f for f in prog.decls if isinstance(f, A.FuncDecl) and f.name == n), None)
+            return "a block" if fd is None or isinstance(fd.body, A.Block) else None
         case A.Probe():
             return "a probe"
         case A.Cond():

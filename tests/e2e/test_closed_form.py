@@ -366,3 +366,51 @@ def test_print_ir_and_deterministic_c(tmp_path):
         assert r.returncode == 0, r.stderr
         texts.append((tmp_path / f"p{k}.c").read_text())
     assert texts[0] == texts[1]
+
+
+FUNC_PROG = """#version 2.0
+function real h(vec3 p) = p[0]*p[1];
+function real g(vec3 p) = h(2*p) + p•p;
+field(3)[] F(vec3 x) = exp(-g(x)/4);
+strand S(int i, int j) {
+  POS
+  output real v = F(p);
+  output vec3 gr = ∇F(p);
+  update { stabilize; }
+}
+create_array { S(i, j) | i in 0..3, j in 0..2 };
+"""
+
+
+def test_expression_functions_inlined(compile_program):
+    """A closed form may call functions defined by an expression (inlined, differentiated
+    through): F = exp(-(4·x0·x1 + x•x)/4)."""
+    exe = compile_program(FUNC_PROG.replace("POS", pos_decl(3)), name="cffn", double=True)
+    exe.run("-o-v", "cffn-v.nrrd", "-o-gr", "cffn-gr.nrrd")
+    xs = positions3()
+    q = 4 * xs[:, 0] * xs[:, 1] + np.sum(xs * xs, axis=1)
+    f = np.exp(-q / 4)
+    dq = 2 * xs + 4 * np.stack([xs[:, 1], xs[:, 0], 0 * xs[:, 0]], axis=1)
+    close(exe.output("cffn-v.nrrd").reshape(12), f, 1e-11, "value")
+    close(exe.output("cffn-gr.nrrd").reshape(12, 3), -dq / 4 * f[:, None], 1e-11, "gradient")
+
+
+@pytest.mark.parametrize("pre, line, col, msg", [
+    ("function real g(vec3 p) = log(p[0]);\nfield(3)[] F(vec3 x) = g(x);", 2, 27,
+     "'log' of a value that depends on a closed-form field's position cannot be differentiated"),
+    ("bool fl = true;\nfunction real g(vec3 p) = p[0] if fl else p[1];\nfield(3)[] F(vec3 x) = g(x);",
+     3, 27, "a conditional expression of a value that depends on a closed-form field's position"),
+    ("function real h(vec3 p) { return p[0]; }\nfunction real g(vec3 p) = h(p);\n"
+     "field(3)[] F(vec3 x) = g(x);", 3, 27, "function 'h' has a block body"),
+])
+def test_function_body_errors(tmp_path, pre, line, col, msg):
+    """Mistakes inside a function a closed form calls are found when it is inlined:
+    file:line:col, the source line and a caret, exit 1."""
+    src = tmp_path / "bad.diderot"
+    src.write_text(f"#version 2.0\n{pre}\nstrand S(int i) {{ output real o = 0; update {{ "
+                   "o = F([0.1, 0.2, 0.3]); stabilize; } }\ncreate_array { S(i) | i in 0..0 };\n")
+    r = dcc(src, "-o", tmp_path / "bad")
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    head, text, caret = r.stderr.splitlines()[:3]
+    assert head.startswith(f"{src}:{line}:{col}: error: ") and msg in head, r.stderr
+    assert "^" in caret

@@ -96,6 +96,8 @@ def _errors(body: str, version: str = V2) -> list[str]:
     ("field(3)[] F(vec3 x) = max(x[0], 1);", "2:24: closed-form field 'F': 'max' of a value"),
     ("field(3)[] F(vec3 x) = 1 if x[0] > 0 else 2;", "2:29: closed-form field 'F': a comparison"),
     ("real F(vec3 x) = x[0];", "2:1: closed-form function 'F' must have a field type"),
+    ("function real g(vec3 p) { return p[0]; }\nfield(3)[] F(vec3 x) = g(x);",
+     "3:24: closed-form field 'F': function 'g' has a block body"),
     ("field(4)[] F(vec3 x) = x[0];", "2:1: field dimension must be 1, 2 or 3"),
 ])
 def test_body_errors(body: str, want: str) -> None:
@@ -110,6 +112,12 @@ def test_needs_version_2() -> None:
     (d,) = info.value.diags
     assert (d.span.line, d.span.col) == (1, 14)
     assert "needs Diderot 2.0: put '#version 2.0' on the program's first line" in d.message
+
+
+def test_expression_functions_may_be_called() -> None:
+    prog = check(parse(V2 + "function real g(vec3 p) = p•p;\nfield(3)[] F(vec3 x) = sqrt(1 + g(x));\n"
+                       + STRAND2, "p.diderot"))
+    assert prog.decls[1].ty == FieldTy(None, 3, ())
 
 
 def test_uses_globals_inputs_and_consts() -> None:
