@@ -400,8 +400,8 @@ def test_expression_functions_inlined(compile_program):
      "'log' of a value that depends on a closed-form field's position cannot be differentiated"),
     ("bool fl = true;\nfunction real g(vec3 p) = p[0] if fl else p[1];\nfield(3)[] F(vec3 x) = g(x);",
      3, 27, "a conditional expression of a value that depends on a closed-form field's position"),
-    ("function real h(vec3 p) { return p[0]; }\nfunction real g(vec3 p) = h(p);\n"
-     "field(3)[] F(vec3 x) = g(x);", 3, 27, "function 'h' has a block body"),
+    (("function real h(vec3 p) { return p[0]; }\nfunction real g(vec3 p) = h(p);\n"
+      "field(3)[] F(vec3 x) = g(x);"), 3, 27, "function 'h' has a block body"),
 ])
 def test_function_body_errors(tmp_path, pre, line, col, msg):
     """Mistakes inside a function a closed form calls are found when it is inlined:
@@ -411,6 +411,6 @@ def test_function_body_errors(tmp_path, pre, line, col, msg):
                    "o = F([0.1, 0.2, 0.3]); stabilize; } }\ncreate_array { S(i) | i in 0..0 };\n")
     r = dcc(src, "-o", tmp_path / "bad")
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
-    head, text, caret = r.stderr.splitlines()[:3]
+    head, _, caret = r.stderr.splitlines()[:3]
     assert head.startswith(f"{src}:{line}:{col}: error: ") and msg in head, r.stderr
     assert "^" in caret
