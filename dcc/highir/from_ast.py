@@ -166,7 +166,8 @@ class Translator:
                 ct = self.expr(c, b, ctx)
                 v = self.branch_value(ct, lambda bb, cc: self.expr(t, bb, cc),
                                       lambda bb, cc: self.expr(o, bb, cc), e.ty, b, ctx)
-                if not isinstance(e.ty, FieldTy) and _field_args([b.stmts[-1].phis[0].then, b.stmts[-1].phis[0].other]):
+                phi = b.stmts[-1].phis[0]
+                if not isinstance(e.ty, FieldTy) and _field_args([phi.then, phi.other]):
                     raise _not_differentiable(e.span, "a conditional expression")
                 return v
             case A.TensorCons(elems=es):
