@@ -12,6 +12,8 @@ contraction with the antisymmetric ε vanishes).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from .build import add, neg, num, prod
 from .rulebook import rule
 from .rules_algebra import rotate_first
@@ -33,7 +35,7 @@ from .terms import (
     Term,
     V,
 )
-from .traverse import fresh_var, mentions, rename_all_binders, subst_index, walk
+from .traverse import children, fresh_var, mentions, rename_all_binders, subst_index, walk
 
 
 @rule(Sum)
@@ -116,7 +118,10 @@ def _flatten(t: Term, nxt: int) -> tuple[list, list[Term], int]:
 def eps_contract(t: Sum) -> Term | None:
     """Σ_i ε_ijk ε_ilm = δ_jl δ_km - δ_jm δ_kl; Σ_i ε_ij ε_ik = δ_jk (through nested Σ·Π)."""
     var, lo, hi = t.binds[0]
-    # cheap test first: flattening renames every binder, so only do it when two ε use var
+    # cheap tests first: flattening renames every binder, so only do it when two ε use
+    # var; most sums hold no ε at all, which _eps_vars (memoized per term) says at once
+    if V(var) not in _eps_vars(t.e):
+        return None
     if sum(1 for f in walk(t.e) if isinstance(f, (Epsilon, Eps2)) and mentions(f, var)) < 2:
         return None
     binds, fs, _ = _flatten(t.e, fresh_var(t))
@@ -134,6 +139,20 @@ def eps_contract(t: Sum) -> Term | None:
         body = prod([Delta(j, l)] + rest)
     body = body if s1 * s2 > 0 else neg(body)
     return Sum(tuple(binds), body) if binds else body
+
+
+@lru_cache(maxsize=1 << 16)
+def _eps_vars(t: Term) -> frozenset:
+    """The index variables of every ε (Epsilon, Eps2) in t (terms are interned and
+    hash in O(1), so the memo costs one lookup per node)."""
+    if isinstance(t, Epsilon):
+        return frozenset(x for x in (t.i, t.j, t.k) if isinstance(x, V))
+    if isinstance(t, Eps2):
+        return frozenset(x for x in (t.i, t.j) if isinstance(x, V))
+    out: frozenset = frozenset()
+    for c in children(t):
+        out |= _eps_vars(c)
+    return out
 
 
 def _rot(f: Term, var: int, is3: bool) -> tuple[int, tuple]:
