@@ -31,6 +31,9 @@ INT_COMPARE = {
 }
 
 
+_REAL_ARITH = frozenset({"rmul", "radd", "rsub", "rdiv"})
+
+
 class LowBuilder:
     def __init__(self, counter: list[int], table: ChainMap | None = None,
                  consts: dict | None = None):
@@ -75,9 +78,11 @@ class LowBuilder:
         return c is not None and type(c) is not bool and c == v
 
     def op(self, ty: object, op: str, args: tuple[ir.Temp, ...], attrs: tuple = ()) -> ir.Temp:
-        folded = self.fold(op, args)
-        if folded is not None:
-            return folded
+        # real arithmetic folds only with a constant operand: most calls skip fold
+        if op not in _REAL_ARITH or any(a in self.consts for a in args):
+            folded = self.fold(op, args)
+            if folded is not None:
+                return folded
         key_args = tuple(sorted(args, key=lambda t: t.id)) if op in COMMUTATIVE and len(args) == 2 else args
         key = (op, key_args, attrs)
         for m in self.table.maps:
