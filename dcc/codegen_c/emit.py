@@ -352,6 +352,24 @@ class FuncEmitter:
             case _:
                 return f"dcc_sb_real(X->pr, {n});"
 
+    def dseq(self, s: ir.Let, a: list[str]) -> str:
+        """A new dynamic sequence (runtime/src/dseq.c); elements are compound literals of
+        dcc_real or dcc_int (bools become 0/1)."""
+        ncomp, int_kind = int(s.attr("ncomp")), s.attr("kind") == "int"
+        kind = "DCC_SEQ_INT" if int_kind else "DCC_SEQ_REAL"
+        ety = "dcc_int" if int_kind else "dcc_real"
+
+        def lit(vals: list[str]) -> str:
+            return f"(const {ety}[]){{{', '.join(f'({ety}){v}' for v in vals)}}}"
+        match s.op:
+            case "dseq_make":
+                return f"dcc_seq_make(X, {int(s.attr('n'))}, {ncomp}, {kind}, {lit(a)})"
+            case "dseq_append":
+                return f"dcc_seq_append(X, {a[0]}, {lit(a[1:])}, {ncomp}, {kind})"
+            case "dseq_prepend":
+                return f"dcc_seq_prepend(X, {lit(a[1:])}, {a[0]}, {ncomp}, {kind})"
+        return f"dcc_seq_concat(X, {a[0]}, {a[1]}, {ncomp}, {kind})"
+
     def expr(self, s: ir.Let) -> str:
         a = [self.name(x) for x in s.args]
         op = s.op
@@ -431,7 +449,11 @@ class FuncEmitter:
             case "strand_get":
                 return f"((const dcc_strand_t *)X->in)[{a[0]}].sv_{slot_field(str(s.attr('name')))}"
             case "dseq_len":
-                return f"(dcc_int){a[0]}->n"
+                return f"dcc_seq_length({a[0]})"
+            case "dseq_empty":
+                return "&dcc_seq_empty"
+            case "dseq_make" | "dseq_append" | "dseq_prepend" | "dseq_concat":
+                return self.dseq(s, a)
             case "dseq_get":
                 site = c_string(str(s.attr("site")))
                 fn = "dcc_seq_real" if s.dst.ty not in (INT, BOOL) else "dcc_seq_int"
@@ -626,7 +648,13 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "IMAGE_FREES": "\n".join(f"    dcc_{'image' if isinstance(ty, ImageTy) else 'seq'}_free(&G->in_{n});"
                                  for n, ty, _, _ in loads),
         "NOUTPUTS": str(len(outputs)),
-        "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}.nrrd"}},' for st in outputs),
+        # a dynamic-sequence output's path is the prefix of its -len/-data files
+        "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}'
+                                  f'{"" if is_dynseq(st.slot.ty) else ".nrrd"}"}},' for st in outputs),
+        "UNWRITE": "\n".join(f"    if (nwritten > {i}) "
+                             + (f'dcc_seq_remove_output(outputs[{i}].path, "");' if is_dynseq(st.slot.ty)
+                                else f"dcc_remove_output(outputs[{i}].path);")
+                             for i, st in enumerate(outputs)),
         "NITERS": str(len(mod.iter_names)),
         "BSP": "1" if mod.info.get("bsp") else "0",
         "COLLECTION": "1" if collection else "0",
@@ -639,6 +667,7 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "GLOBAL_UPDATE": "dcc_global_cb" if has_global else "NULL",
         "GLOBAL_START": "dcc_global_start_cb" if has_start else "NULL",
         "PRINTS": "1" if _strands_print(mod) else "0",
+        **_seq_roots(mod),
         "INIT_CALL": _init_call(len(mod.iter_names)),
         "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)
                                    for i, st in enumerate(outputs)),
@@ -646,6 +675,20 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)
     return tpl
+
+
+def _seq_roots(mod: ir.Module) -> dict[str, str]:
+    """offsetof lists of the state variables and globals holding dynamic sequences."""
+    st = [f"offsetof(dcc_strand_t, sv_{_cname(i.slot.name)})" for i in mod.state if is_dynseq(i.slot.ty)]
+    gl = [f"offsetof(dcc_globals_t, gv_{_cname(g.name)})" for g in mod.globals if is_dynseq(g.ty)]
+    decls = []
+    if st:
+        decls.append(f"static const size_t dcc_seq_state[] = {{{', '.join(st)}}};")
+    if gl:
+        decls.append(f"static const size_t dcc_seq_globals[] = {{{', '.join(gl)}}};")
+    return {"SEQ_ROOTS": "\n".join(decls), "SEQ_STATE": "dcc_seq_state" if st else "NULL",
+            "NSEQ_STATE": str(len(st)), "SEQ_GLOBALS": "dcc_seq_globals" if gl else "NULL",
+            "NSEQ_GLOBALS": str(len(gl))}
 
 
 def _strands_print(mod: ir.Module) -> bool:
@@ -676,6 +719,8 @@ def _write_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> st
     """One output NRRD: components first, then the grid axes (last iterator fastest)
     or, for a collection, one list axis of the stable strands."""
     ty = st.slot.ty
+    if is_dynseq(ty):
+        return _write_seq_output(i, st, niters, collection)
     shape = shape_of(ty)
     ncomp = math.prod(shape) if shape else 1
     name = "sv_" + _cname(st.slot.name)
@@ -706,6 +751,46 @@ def _write_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> st
             fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
         }}
         free(buf);
+        if (rc) goto unwrite;
+        nwritten++;
+    }}"""
+
+
+def _elem_nrrd(ty: object) -> tuple[str, int, str | None]:
+    """NRRD type, values per element and component-axis kind of an output's values."""
+    shape = shape_of(ty)
+    sc = scalar_of(ty)
+    nt = ("DCC_NRRD_UINT8" if isinstance(sc, BoolTy) else
+          "DCC_NRRD_INT32_OR_64" if isinstance(sc, IntTy) else "DCC_NRRD_REAL")
+    kind = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix",
+            (3, 3): "3D-matrix"}.get(shape, "list" if shape else None)
+    return nt, math.prod(shape) if shape else 1, kind
+
+
+def _write_seq_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> str:
+    """A dynamic-sequence output: <prefix>-len.nrrd ((offset, length) per strand) and
+    <prefix>-data.nrrd (the elements), skipped with a warning when all are empty."""
+    nt, ncomp, kind = _elem_nrrd(st.slot.ty.elem)
+    name = "sv_" + _cname(st.slot.name)
+    if collection:
+        axes = 'sizes[na] = (int)nout; kinds[na] = "list"; na++;'
+    else:
+        axes = (f'for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)dcc_extent[a]; '
+                f'kinds[na] = "space"; na++; }}')
+    return f"""    {{
+        int sizes[8]; const char *kinds[8]; int na = 0, skipped = 0;
+        {axes}
+        const dcc_seq **seqs = malloc(sizeof(*seqs) * (nout ? nout : 1));
+        if (!seqs) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto unwrite; }}
+        for (size_t k = 0; k < nout; k++) seqs[k] = S[sel[k]].{name};
+        if (dcc_seq_write_output(outputs[{i}].path, "", seqs, nout, na, sizes, kinds, {ncomp}, {c_string(kind) if kind else "NULL"},
+                                 {nt}, DCC_NRRD_INT32_OR_64, &skipped, err, sizeof err) != 0) {{
+            fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
+        }} else if (skipped) {{
+            fprintf(stderr, "%s: every sequence of the output '{st.slot.name}' is empty: "
+                            "%s-data.nrrd is not written\\n", prog, outputs[{i}].path);
+        }}
+        free(seqs);
         if (rc) goto unwrite;
         nwritten++;
     }}"""

@@ -169,6 +169,9 @@ class Translator:
                 return b.let(e.ty, "cons", tuple(args))
             case A.SeqCons(elems=es):
                 args = [self.expr(x, b, ctx) for x in es]
+                if isinstance(e.ty, SeqTy) and e.ty.n is None:     # `{}` / `{a, b}` as T[]
+                    fixed = b.let(SeqTy(e.ty.elem, len(args)), "seq_cons", tuple(args)) if args else None
+                    return b.let(e.ty, "seq_to_dyn", (fixed,) if fixed else ())
                 return b.let(e.ty, "seq_cons", tuple(args))
             case A.Identity(dim=d):
                 return self.ein(b, "identity", [], {"dim": d}, e.ty, ctx, e.span)
@@ -270,6 +273,8 @@ class Translator:
             return self.const(b, INT, n)
         if op in ("num_active", "num_strands", "num_stable"):
             return b.let(INT, op, ())
+        if op in DSEQ_OPS:              # dynamic sequences as values (immutable, runtime-owned)
+            return b.let(e.ty, op, tuple(args))
         if op == "img_size":            # int{d}: one img_size per axis in LowIR
             return b.let(e.ty, "img_size", tuple(args))
         if op == "sphere":
@@ -472,7 +477,7 @@ class Translator:
         Over an empty domain: sum 0, product 1, all true, exists false, max -∞
         (the least int for ints), min +∞ (the greatest int), mean NaN (0/0)."""
         if not e.red:
-            raise unsupported(e.span, "a sequence comprehension (a dynamic sequence value)")
+            return self.seq_comprehension(e, b, ctx)
         ty = e.ty
         acc = self.local_slot(f"${e.red}", ty)
         if e.red in ("max", "min"):
@@ -505,6 +510,20 @@ class Translator:
             n = b.let(REAL, "int2real", (self.read_slot(cnt, b, ctx),))
             r = self.ein(b, "div", [r, n], {}, REAL, ctx, e.span)
         return r
+
+    def seq_comprehension(self, e: A.Comprehension, b: ir.Builder, ctx: Ctx) -> ir.Temp:
+        """{ body | var in domain } as a value (reference-semantics 1.3): a loop over the
+        domain that appends each body value to an accumulator starting at `{}`."""
+        acc = self.local_slot("$seq", e.ty)
+        self.write_slot(acc, b.let(e.ty, "seq_to_dyn", ()), b, ctx)
+
+        def body(bb: ir.Builder, cc: Ctx) -> None:
+            v = self.expr(e.body, bb, cc)
+            a = self.read_slot(acc, bb, cc)
+            self.write_slot(acc, bb.let(e.ty, "dseq_append", (a, v)), bb, cc)
+
+        self.for_each(e.var, e.domain, body, set(), b, ctx, (acc,))
+        return self.read_slot(acc, b, ctx)
 
     def combine(self, red: str, a: ir.Temp, v: ir.Temp, b: ir.Builder, ctx: Ctx, span: Span) -> ir.Temp:
         if red in ("all", "exists"):
@@ -639,7 +658,11 @@ class Translator:
                         tuple(self.globals.values()), states + extra, tuple(funcs),
                         init.kind, tuple(i.var for i in init.iters), self.counter[0])
         mod.info["image_defaults"] = image_defaults
-        mod.info["bsp"] = bool(p.props & BSP_PROPS)
+        # strand methods that make dynamic sequences run in supersteps: the runtime frees
+        # the sequences no state holds any more after each one (runtime/src/dseq.c)
+        makes_seqs = any(isinstance(s, ir.Let) and s.op in DSEQ_OPS for f in funcs
+                         if f.name in ("update", "stabilize") for s in ir.walk(f.body))
+        mod.info["bsp"] = bool(p.props & BSP_PROPS) or makes_seqs
         pos = self.state.get("pos")          # real, vec2 or vec3 (checked by the type checker)
         queries = pos is not None and "StrandCommunication" in p.props
         mod.info["pos_dim"] = (pos.ty.shape[0] if pos.ty.shape else 1) if queries else 0
@@ -717,6 +740,8 @@ class Translator:
 
 
 STARTED = "dcc$started"  # hidden state: the strand's start method has run
+# dynamic sequences as values: `s @ e`, `e @ s`, `s @ t`, and a fixed sequence (or none: `{}`) as T[]
+DSEQ_OPS = frozenset({"dseq_append", "dseq_prepend", "dseq_concat", "seq_to_dyn"})
 
 
 def _run_start_first(start: A.Method) -> A.Stmt:

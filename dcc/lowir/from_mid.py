@@ -259,6 +259,8 @@ class Lowerer:
                 return self.seq_index(s, args[0], sc[1], lb)
             case "length":
                 return LV((), (lb.op(INT, "dseq_len", (sc[0],)),))
+            case "seq_to_dyn" | "dseq_append" | "dseq_prepend" | "dseq_concat":
+                return LV((), (self.dseq(s.op, ty, args, lb),))
             case "img_size":            # size(img): int{d}, the sizes of the axes, x first
                 n = ty.n
                 return LV((n,), tuple(lb.op(INT, "img_size", (sc[0],), (("axis", a),)) for a in range(n)))
@@ -334,6 +336,26 @@ class Lowerer:
                 raise InternalError("low: image loading in strand code")
             case _:
                 return LV((), (lb.op(scalar_of(ty), s.op, tuple(sc), s.attrs),))
+
+    def dseq(self, op: str, ty: SeqTy, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        """A dynamic-sequence value (one opaque, immutable runtime object): `{}`, a fixed
+        sequence's elements copied (`dseq_make`), or `@`; elements are passed as their
+        components, `ncomp` values of `kind` (real or int; bool as int)."""
+        eshape = shape_of(ty.elem)
+        attrs = (("ncomp", math.prod(eshape) if eshape else 1),
+                 ("kind", "int" if scalar_of(ty.elem) in (INT, BOOL) else "real"))
+        match op:
+            case "seq_to_dyn" if not args or not args[0].elems:
+                return lb.op(ty, "dseq_empty", ())
+            case "seq_to_dyn":
+                n = args[0].shape[0]
+                return lb.op(ty, "dseq_make", args[0].elems, (("n", n),) + attrs)
+            case "dseq_append":
+                return lb.op(ty, "dseq_append", (args[0].elems[0],) + args[1].elems, attrs)
+            case "dseq_prepend":
+                return lb.op(ty, "dseq_prepend", (args[1].elems[0],) + args[0].elems, attrs)
+            case _:
+                return lb.op(ty, "dseq_concat", (args[0].elems[0], args[1].elems[0]), attrs)
 
     def seq_index(self, s: ir.Let, seq: LV, i: ir.Temp, lb: LowBuilder) -> LV:
         """Element i of a sequence: a slice of a fixed sequence when i is a constant,

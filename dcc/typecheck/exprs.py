@@ -106,7 +106,7 @@ class ExprChecker:
             return e  # continuity is only ever lowered, with no node
         if (isinstance(t, SeqTy) and isinstance(target, SeqTy) and target.n is None
                 and t.n is not None and t.elem == target.elem):
-            return e  # fixed -> dynamic sequence
+            return to_dynamic(e)  # fixed -> dynamic sequence
         if (isinstance(e, A.SeqCons) and isinstance(t, SeqTy) and isinstance(target, SeqTy)
                 and t.n is not None and target.n in (None, t.n)):
             elems = [self.coerce(x, target.elem) for x in e.elems]  # {i, j} as real[2]: element-wise
@@ -228,6 +228,8 @@ class ExprChecker:
     def e_BinOp(self, e: A.BinOp) -> A.Expr:
         if e.op == "^":
             return self.power(e)
+        if e.op == "@":
+            return self.seq_at(e)
         left, right = self.expr(e.left), self.expr(e.right)
         if isinstance(left.ty, ErrTy) or isinstance(right.ty, ErrTy):
             return self.err(e)
@@ -243,6 +245,72 @@ class ExprChecker:
                 hint = " (the fields have different dimensions)"
             return self.err(e, e.span, f"cannot {verb} {lt} and {rt}{hint}")
         return self.apply(e.span, r, [left, right])
+
+    def seq_at(self, e: A.BinOp) -> A.Expr:
+        """`@` (reference-semantics 2): `s @ t` concatenates two sequences of one element
+        type, `s @ x` appends and `x @ s` prepends an element (coerced to the element
+        type, int -> real); fixed sequences are coerced to dynamic ones and `{}` takes the
+        other operand's type.  The result is a dynamic sequence `T[]`."""
+        def empty(x: A.Expr) -> bool:
+            return isinstance(x, A.SeqCons) and not x.elems
+        if empty(e.left) and empty(e.right):
+            return self.err(e, e.span, "cannot infer the element type of '{} @ {}'")
+        left = None if empty(e.left) else self.expr(e.left)
+        right = None if empty(e.right) else self.expr(e.right)
+        if any(x is not None and isinstance(x.ty, ErrTy) for x in (left, right)):
+            return self.err(e)
+        lt = left.ty if left is not None else None
+        rt = right.ty if right is not None else None
+
+        def elem_ok(t: Type) -> bool:
+            return is_value_type(t)
+
+        def seq(x: A.Expr | None, elem: Type, span: Span) -> A.Expr:
+            if x is None:
+                return A.SeqCons(span, (), SeqTy(elem, None))
+            c = self.coerce(x, SeqTy(elem, None))
+            assert c is not None
+            return c
+
+        def result(op: str, args: tuple, elem: Type) -> A.Expr:
+            if not elem_ok(elem):
+                return self.err(e, e.span, f"'@' cannot build a sequence of {show(elem)}")
+            return A.Prim(e.span, op, args, (), SeqTy(elem, None))
+        if left is None:                       # {} @ t, {} @ x
+            if isinstance(rt, SeqTy):
+                return result("dseq_concat", (seq(None, rt.elem, e.left.span), seq(right, rt.elem, e.span)),
+                              rt.elem)
+            return result("dseq_append", (seq(None, rt, e.left.span), right), rt)
+        if right is None:                      # s @ {}, x @ {}
+            if isinstance(lt, SeqTy):
+                return result("dseq_concat", (seq(left, lt.elem, e.span), seq(None, lt.elem, e.right.span)),
+                              lt.elem)
+            return result("dseq_prepend", (left, seq(None, lt, e.right.span)), lt)
+        if isinstance(lt, SeqTy):
+            if isinstance(rt, SeqTy):
+                r2 = self.coerce(right, SeqTy(lt.elem, rt.n))
+                if r2 is not None and isinstance(r2.ty, SeqTy) and r2.ty.elem == lt.elem:
+                    return result("dseq_concat", (seq(left, lt.elem, e.span), seq(r2, lt.elem, e.span)),
+                                  lt.elem)
+                l2 = self.coerce(left, SeqTy(rt.elem, lt.n))
+                if l2 is not None and isinstance(l2.ty, SeqTy) and l2.ty.elem == rt.elem:
+                    return result("dseq_concat", (seq(l2, rt.elem, e.span), seq(right, rt.elem, e.span)),
+                                  rt.elem)
+            x = self.coerce(right, lt.elem)
+            if x is not None:
+                return result("dseq_append", (seq(left, lt.elem, e.span), x), lt.elem)
+        if isinstance(rt, SeqTy):
+            x = self.coerce(left, rt.elem)
+            if x is not None:
+                return result("dseq_prepend", (x, seq(right, rt.elem, e.span)), rt.elem)
+        if isinstance(lt, SeqTy) and isinstance(rt, SeqTy):
+            return self.err(e, e.span, f"cannot concatenate ('@') sequences of different element "
+                                       f"types: {show(lt)} and {show(rt)}")
+        if isinstance(lt, SeqTy) or isinstance(rt, SeqTy):
+            s_ty, x_ty = (lt, rt) if isinstance(lt, SeqTy) else (rt, lt)
+            return self.err(e, e.span, f"cannot {'append' if s_ty is lt else 'prepend'} ('@') a "
+                                       f"value of type {show(x_ty)} to a sequence of {show(s_ty.elem)}")
+        return self.err(e, e.span, f"'@' needs a sequence operand, not {show(lt)} and {show(rt)}")
 
     def power(self, e: A.BinOp) -> A.Expr:
         base = self.expr(e.left)
@@ -656,3 +724,11 @@ class ExprChecker:
             ty = bt
         return A.Comprehension(e.span, e.red, body, e.var, dom, ty)
 
+
+def to_dynamic(e: A.Expr) -> A.Expr:
+    """A fixed sequence used where a dynamic one `T[]` is needed (reference-semantics 2:
+    fixed -> dynamic, element-wise): an explicit `seq_to_dyn`."""
+    assert isinstance(e.ty, SeqTy) and e.ty.n is not None
+    if isinstance(e, A.SeqCons) and not e.elems:
+        return replace(e, ty=SeqTy(e.ty.elem, None))
+    return A.Prim(e.span, "seq_to_dyn", (e,), (), SeqTy(e.ty.elem, None))

@@ -279,6 +279,8 @@ void dcc_world_free(dcc_world *W)
   for (int w = 0; w <= W->nworkers; w++)
     for (int d = 0; d < DCC_MAX_QUERY_DEPTH; d++)
       dcc_idbuf_free(&W->ctx[w].nbr[d]);
+  for (int w = 0; w <= W->nworkers; w++)
+    dcc_seq_heap_free(&W->ctx[w].seq_heap);
   free(W->ctx);
   for (uint32_t b = 0; b < W->blocks_cap; b++)
     block_free(&W->blocks[b]);
@@ -293,6 +295,38 @@ void dcc_world_free(dcc_world *W)
   free(W);
 }
 
+/* ---- the sequence heap ---- */
+void dcc_world_collect(dcc_world *W)
+{
+  const dcc_program *p = &W->prog;
+  int any = 0;
+  for (int w = 0; w <= W->nworkers; w++)
+    any |= W->ctx[w].seq_heap != NULL;
+  if (!any)
+    return;
+  size_t sz = p->strand_size;
+  const unsigned char *in = W->S[W->cur];
+  for (uint32_t i = 0; i < W->n; i++)
+    for (int k = 0; k < p->nseq_state; k++) {
+      const dcc_seq *s;
+      memcpy(&s, in + (size_t)i * sz + p->seq_state[k], sizeof s);
+      dcc_seq_mark(s);
+    }
+  for (int k = 0; k < p->nseq_globals; k++) {
+    const dcc_seq *s;
+    memcpy(&s, (const unsigned char *)W->G + p->seq_globals[k], sizeof s);
+    dcc_seq_mark(s);
+  }
+  for (int w = 0; w <= W->nworkers; w++)
+    dcc_seq_sweep(&W->ctx[w].seq_heap);
+}
+uint64_t dcc_world_seq_count(const dcc_world *W)
+{
+  uint64_t n = 0;
+  for (int w = 0; w <= W->nworkers; w++)
+    n += dcc_seq_heap_count(W->ctx[w].seq_heap);
+  return n;
+}
 /* ---- errors and output ---- */
 
 void dcc_fail(dcc_ctx *X, const char *fmt, ...)
@@ -433,6 +467,8 @@ int dcc_world_init_strands(dcc_world *W, void (*init_block)(dcc_ctx *X, uint32_t
     W->prog.global_start(X);
     rc = dcc_world_sync(W);
   }
+  if (rc == 0)
+    dcc_world_collect(W);
   return rc;
 }
 
@@ -653,6 +689,7 @@ static int superstep(dcc_world *W)
     if (dcc_world_sync(W))
       return -1;
   }
+  dcc_world_collect(W);
   return 0;
 }
 
@@ -671,6 +708,8 @@ int dcc_world_run(dcc_world *W, uint32_t limit)
       if (W->ctx[w].maxsteps > most)
         most = W->ctx[w].maxsteps;
     W->steps += most;
+    if (rc == 0)
+      dcc_world_collect(W);
     return rc;
   }
   uint32_t start = W->steps;

@@ -102,7 +102,7 @@ unwrite:
     /* an output could not be written: remove the ones that were, so no partial
      * set of results is left behind */
     free(sel);
-    for (int k = 0; k < nwritten; k++) dcc_remove_output(outputs[k].path);
+@@UNWRITE@@
     goto done;
 failed:
     fprintf(stderr, "%s: %s\n", prog, dcc_world_error(W));

@@ -108,6 +108,10 @@ static void dcc_stabilize_cb(dcc_ctx *X, void *s)
 
 @@GLOBAL_CB@@
 
+/* where the state and the globals hold dynamic-sequence values (the roots of the
+ * runtime's sequence collection) */
+@@SEQ_ROOTS@@
+
 static const dcc_program dcc_prog = {
     .strand_size = sizeof(dcc_strand_t),
     .bsp = DCC_BSP,
@@ -120,5 +124,9 @@ static const dcc_program dcc_prog = {
     .stabilize = dcc_stabilize_cb,
     .global_update = @@GLOBAL_UPDATE@@,
     .global_start = @@GLOBAL_START@@,
+    .seq_state = @@SEQ_STATE@@,
+    .nseq_state = @@NSEQ_STATE@@,
+    .seq_globals = @@SEQ_GLOBALS@@,
+    .nseq_globals = @@NSEQ_GLOBALS@@,
 };
 

@@ -73,6 +73,8 @@ typedef struct {
   int ncomp;      /* values per element: product of the element's tensor shape (1 for int/real/bool) */
   int kind;       /* DCC_SEQ_REAL: data is dcc_real[n*ncomp]; DCC_SEQ_INT: dcc_int[n*ncomp] (bool: 0/1) */
   void *data;     /* element-major: element i's components at [i*ncomp .. i*ncomp+ncomp-1]; NULL when n == 0 */
+  uint32_t gc;    /* 0: not a value of a world's sequence heap (inputs, the empty sequence);
+                     else owned by the heap (dcc/world.h, "dynamic sequences as values") */
 } dcc_seq;
 /* Loads NRRD `path` ("-" = standard input) as the sequence input `input_name` with `ncomp`
  * values per element of the given kind.  Returns 0, or -1 with one line (no newline) in err

@@ -74,6 +74,7 @@ typedef struct dcc_ctx {
   int failed;           /* a run-time error was recorded in this block: stop it */
   uint32_t maxsteps;    /* without supersteps: the most steps a strand of this worker took */
   dcc_idbuf nbr[DCC_MAX_QUERY_DEPTH]; /* sphere() results, one buffer per loop depth */
+  void *seq_heap;       /* the dynamic sequences this context made (runtime/src/dseq.c) */
 } dcc_ctx;
 
 typedef struct {
@@ -93,6 +94,13 @@ typedef struct {
   void (*global_update)(dcc_ctx *X);
   /* the global start block (2.0), run once right after strand creation, or NULL */
   void (*global_start)(dcc_ctx *X);
+  /* where the strand state and the globals hold dynamic-sequence values (const
+   * dcc_seq *): offsets in dcc_strand_t and in the globals; the roots of the
+   * sequence heap's collection */
+  const size_t *seq_state;
+  int nseq_state;
+  const size_t *seq_globals;
+  int nseq_globals;
 } dcc_program;
 
 /* A world for prog with globals G (owned by the caller).  Output of print goes
@@ -180,15 +188,58 @@ static inline bool dcc_in_set(uint8_t status, int set)
   }
 }
 
+/* ---- dynamic sequences as values (runtime/src/dseq.c) ----
+ * Sequence values made by the program (`s @ e`, `e @ s`, `s @ t`, `{a, b}` used
+ * as T[], comprehensions `{e | x in s}`) are immutable dcc_seq objects, so a
+ * state copy (the double-buffered in/out states, a stabilized strand copied
+ * back, newborns appended) may share them.  Each context allocates into its own
+ * list (no locks); the world collects: after strand creation and after every
+ * superstep, the sequences reachable from the current states (every strand in
+ * the array) and from the globals are kept, the others freed; the rest at
+ * dcc_world_free.  So memory is the live sequences plus one superstep's
+ * temporaries.  A NULL pointer (a state never assigned) is the empty sequence.
+ * On running out of memory an allocator records a run-time error and returns
+ * the empty sequence. */
+extern const dcc_seq dcc_seq_empty;
+static inline dcc_int dcc_seq_length(const dcc_seq *s) { return s ? (dcc_int)s->n : 0; }
+/* n elements of ncomp values of the kind (DCC_SEQ_REAL: dcc_real, DCC_SEQ_INT: dcc_int) */
+const dcc_seq *dcc_seq_make(dcc_ctx *X, uint32_t n, int ncomp, int kind, const void *data);
+const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, int ncomp, int kind);
+const dcc_seq *dcc_seq_prepend(dcc_ctx *X, const void *elem, const dcc_seq *s, int ncomp, int kind);
+const dcc_seq *dcc_seq_concat(dcc_ctx *X, const dcc_seq *a, const dcc_seq *b, int ncomp, int kind);
+/* Frees every heap sequence not reachable from the world's states and globals
+ * (called by the world itself after creation and each superstep; sequential). */
+void dcc_world_collect(dcc_world *W);
+/* Heap sequences alive (made and not freed) in the world: for tests. */
+uint64_t dcc_world_seq_count(const dcc_world *W);
+/* (the collector's parts, for world.c) */
+void dcc_seq_mark(const dcc_seq *s);
+uint64_t dcc_seq_sweep(void **heap);
+uint64_t dcc_seq_heap_count(void *heap);
+void dcc_seq_heap_free(void **heap);
+/* A dynamic-sequence output (reference-semantics 5.7): <prefix>-len<suffix>.nrrd, of
+ * int_type (DCC_NRRD_INT32/INT64), axes 2 (offset, length of each strand's sequence,
+ * in elements) x the strand axes (naxes sizes and kinds: the grid, or one list axis),
+ * and <prefix>-data<suffix>.nrrd, of `type`, axes ncomp (kind comp_kind; no axis when
+ * comp_kind is NULL) x the total number of elements, the sequences one after the other.
+ * When every sequence is empty the data file is not written and *data_skipped is set.
+ * 0, or -1 with one line in err (and no file left behind). */
+int dcc_seq_write_output(const char *prefix, const char *suffix, const dcc_seq *const *seqs,
+                         uint32_t nseq, int naxes, const int *sizes, const char *const *kinds,
+                         int ncomp, const char *comp_kind, int type, int int_type, int *data_skipped,
+                         char *err, size_t errlen);
+/* Removes the two files written by dcc_seq_write_output (regular files only). */
+int dcc_seq_remove_output(const char *prefix, const char *suffix);
+
 /* Element c of element i of a dynamic sequence (bounds checked). */
 static inline dcc_real dcc_seq_real(const dcc_seq *s, dcc_int i, int c, dcc_ctx *X, const char *site)
 {
-  return dcc_index_ok(X, site, (int64_t)i, s->n) ? ((const dcc_real *)s->data)[(size_t)i * (size_t)s->ncomp + (size_t)c]
+  return dcc_index_ok(X, site, (int64_t)i, s ? s->n : 0) ? ((const dcc_real *)s->data)[(size_t)i * (size_t)s->ncomp + (size_t)c]
                                                  : 0;
 }
 static inline dcc_int dcc_seq_int(const dcc_seq *s, dcc_int i, int c, dcc_ctx *X, const char *site)
 {
-  return dcc_index_ok(X, site, (int64_t)i, s->n) ? ((const dcc_int *)s->data)[(size_t)i * (size_t)s->ncomp + (size_t)c]
+  return dcc_index_ok(X, site, (int64_t)i, s ? s->n : 0) ? ((const dcc_int *)s->data)[(size_t)i * (size_t)s->ncomp + (size_t)c]
                                                  : 0;
 }
 

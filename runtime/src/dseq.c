@@ -1,0 +1,276 @@
+/* dseq.c - dynamic sequences as values: the immutable sequences a program
+ * makes (`@`, literals used as T[], comprehensions), allocated per context and
+ * collected by the world (dcc/world.h, "dynamic sequences as values"), and the
+ * two files of a dynamic-sequence output. */
+#define _POSIX_C_SOURCE 200809L
+#include "dcc/runtime.h"
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const dcc_seq dcc_seq_empty = {0, 1, DCC_SEQ_REAL, NULL, 0};
+
+/* A heap sequence: header, then its data, in one allocation; `next` chains the
+ * sequences of one context. */
+typedef struct seq_obj {
+  dcc_seq s;
+  struct seq_obj *next;
+} seq_obj;
+
+#define SEQ_HEAP 1u   /* dcc_seq.gc: owned by a heap */
+#define SEQ_MARK 2u   /* reachable (during a collection) */
+
+static size_t esize(int kind) { return kind == DCC_SEQ_INT ? sizeof(dcc_int) : sizeof(dcc_real); }
+
+/* room for n elements, or the empty sequence (and an error) when too large or out of memory */
+static dcc_seq *seq_alloc(dcc_ctx *X, uint64_t n, int ncomp, int kind)
+{
+  if (n == 0)
+    return NULL;
+  if (n >= UINT32_MAX) {
+    dcc_fail(X, "a sequence would have %llu elements (at most %u)", (unsigned long long)n, UINT32_MAX - 1);
+    return NULL;
+  }
+  size_t bytes = (size_t)n * (size_t)ncomp * esize(kind);
+  seq_obj *o = malloc(sizeof *o + bytes);
+  if (!o) {
+    dcc_fail(X, "out of memory for a sequence of %llu elements", (unsigned long long)n);
+    return NULL;
+  }
+  o->s.n = (uint32_t)n;
+  o->s.ncomp = ncomp;
+  o->s.kind = kind;
+  o->s.data = (void *)(o + 1);
+  o->s.gc = SEQ_HEAP;
+  o->next = X->seq_heap;
+  X->seq_heap = o;
+  return &o->s;
+}
+
+static const dcc_seq *or_empty(const dcc_seq *s) { return s ? s : &dcc_seq_empty; }
+
+const dcc_seq *dcc_seq_make(dcc_ctx *X, uint32_t n, int ncomp, int kind, const void *data)
+{
+  dcc_seq *s = seq_alloc(X, n, ncomp, kind);
+  if (s)
+    memcpy(s->data, data, (size_t)n * (size_t)ncomp * esize(kind));
+  return or_empty(s);
+}
+
+static uint32_t len(const dcc_seq *s) { return s ? s->n : 0; }
+
+const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, int ncomp, int kind)
+{
+  uint32_t n = len(s);
+  size_t es = (size_t)ncomp * esize(kind);
+  dcc_seq *r = seq_alloc(X, (uint64_t)n + 1, ncomp, kind);
+  if (!r)
+    return or_empty(NULL);
+  if (n)
+    memcpy(r->data, s->data, (size_t)n * es);
+  memcpy((char *)r->data + (size_t)n * es, elem, es);
+  return r;
+}
+
+const dcc_seq *dcc_seq_prepend(dcc_ctx *X, const void *elem, const dcc_seq *s, int ncomp, int kind)
+{
+  uint32_t n = len(s);
+  size_t es = (size_t)ncomp * esize(kind);
+  dcc_seq *r = seq_alloc(X, (uint64_t)n + 1, ncomp, kind);
+  if (!r)
+    return or_empty(NULL);
+  memcpy(r->data, elem, es);
+  if (n)
+    memcpy((char *)r->data + es, s->data, (size_t)n * es);
+  return r;
+}
+
+const dcc_seq *dcc_seq_concat(dcc_ctx *X, const dcc_seq *a, const dcc_seq *b, int ncomp, int kind)
+{
+  uint32_t na = len(a), nb = len(b);
+  if (nb == 0)
+    return or_empty(a); /* immutable: the operand itself is the result */
+  if (na == 0)
+    return b;
+  size_t es = (size_t)ncomp * esize(kind);
+  dcc_seq *r = seq_alloc(X, (uint64_t)na + nb, ncomp, kind);
+  if (!r)
+    return or_empty(NULL);
+  memcpy(r->data, a->data, (size_t)na * es);
+  memcpy((char *)r->data + (size_t)na * es, b->data, (size_t)nb * es);
+  return r;
+}
+
+/* ---- collection (the world calls these; dcc_world_collect is in world.c) ---- */
+
+void dcc_seq_mark(const dcc_seq *s)
+{
+  if (s && (s->gc & SEQ_HEAP))
+    ((dcc_seq *)s)->gc |= SEQ_MARK;
+}
+
+/* Frees the unmarked sequences of a context's list and unmarks the others;
+ * returns how many are left. */
+uint64_t dcc_seq_sweep(void **heap)
+{
+  uint64_t kept = 0;
+  seq_obj **link = (seq_obj **)heap;
+  while (*link) {
+    seq_obj *o = *link;
+    if (o->s.gc & SEQ_MARK) {
+      o->s.gc = SEQ_HEAP;
+      kept++;
+      link = &o->next;
+    } else {
+      *link = o->next;
+      free(o);
+    }
+  }
+  return kept;
+}
+
+uint64_t dcc_seq_heap_count(void *heap)
+{
+  uint64_t n = 0;
+  for (seq_obj *o = heap; o; o = o->next)
+    n++;
+  return n;
+}
+
+void dcc_seq_heap_free(void **heap)
+{
+  seq_obj *o = *heap;
+  while (o) {
+    seq_obj *next = o->next;
+    free(o);
+    o = next;
+  }
+  *heap = NULL;
+}
+
+/* ---- outputs ---- */
+
+static int write_data(const char *path, const dcc_seq *const *seqs, uint32_t nseq, uint64_t total,
+                      int ncomp, const char *comp_kind, int type, char *err, size_t errlen)
+{
+  size_t ts = dcc_nrrd_type_size(type);
+  unsigned char *buf = malloc((size_t)total * (size_t)ncomp * ts);
+  if (!buf) {
+    snprintf(err, errlen, "out of memory writing '%s'", path);
+    return -1;
+  }
+  size_t k = 0;
+  for (uint32_t i = 0; i < nseq; i++) {
+    const dcc_seq *s = seqs[i];
+    size_t m = (size_t)len(s) * (size_t)ncomp;
+    for (size_t j = 0; j < m; j++, k++) {
+      if (s->kind == DCC_SEQ_INT) {
+        dcc_int v = ((const dcc_int *)s->data)[j];
+        switch (type) {
+        case DCC_NRRD_UINT8: buf[k] = v != 0; break;
+        case DCC_NRRD_INT32: ((int32_t *)buf)[k] = (int32_t)v; break;
+        case DCC_NRRD_INT64: ((int64_t *)buf)[k] = (int64_t)v; break;
+        case DCC_NRRD_FLOAT: ((float *)buf)[k] = (float)v; break;
+        default: ((double *)buf)[k] = (double)v; break;
+        }
+      } else {
+        dcc_real v = ((const dcc_real *)s->data)[j];
+        if (type == DCC_NRRD_FLOAT)
+          ((float *)buf)[k] = (float)v;
+        else
+          ((double *)buf)[k] = (double)v;
+      }
+    }
+  }
+  int sizes[2], na = 0;
+  const char *kinds[2];
+  if (comp_kind) {
+    sizes[na] = ncomp, kinds[na] = comp_kind, na++;
+  }
+  sizes[na] = (int)total, kinds[na] = "list", na++;
+  int rc = dcc_nrrd_write(path, type, na, sizes, kinds, buf, err, errlen);
+  free(buf);
+  return rc;
+}
+
+int dcc_seq_write_output(const char *prefix, const char *suffix, const dcc_seq *const *seqs,
+                         uint32_t nseq, int naxes, const int *sizes, const char *const *kinds,
+                         int ncomp, const char *comp_kind, int type, int int_type, int *data_skipped,
+                         char *err, size_t errlen)
+{
+  *data_skipped = 0;
+  if (strcmp(prefix, "-") == 0) {
+    snprintf(err, errlen, "a dynamic-sequence output is two files, <prefix>-len.nrrd and "
+                          "<prefix>-data.nrrd: give a prefix, not '-'");
+    return -1;
+  }
+  if (naxes < 0 || naxes > 15) {
+    snprintf(err, errlen, "too many strand axes (%d)", naxes);
+    return -1;
+  }
+  size_t plen = strlen(prefix) + strlen(suffix) + 16;
+  char *lpath = malloc(plen), *dpath = malloc(plen);
+  size_t isz = int_type == DCC_NRRD_INT64 ? 8 : 4;
+  unsigned char *lens = malloc(2 * isz * (nseq ? nseq : 1));
+  int rc = -1;
+  if (!lpath || !dpath || !lens) {
+    snprintf(err, errlen, "out of memory writing the output '%s'", prefix);
+    goto out;
+  }
+  snprintf(lpath, plen, "%s-len%s.nrrd", prefix, suffix);
+  snprintf(dpath, plen, "%s-data%s.nrrd", prefix, suffix);
+  uint64_t total = 0;
+  for (uint32_t i = 0; i < nseq; i++) {
+    uint64_t n = len(seqs[i]);
+    if (isz == 8) {
+      ((int64_t *)lens)[2 * i] = (int64_t)total, ((int64_t *)lens)[2 * i + 1] = (int64_t)n;
+    } else {
+      if (total + n > INT32_MAX) {
+        snprintf(err, errlen, "the output '%s' has more than %d elements (use --long-int)", prefix, INT32_MAX);
+        goto out;
+      }
+      ((int32_t *)lens)[2 * i] = (int32_t)total, ((int32_t *)lens)[2 * i + 1] = (int32_t)n;
+    }
+    total += n;
+  }
+  if (total > (uint64_t)INT32_MAX) {
+    snprintf(err, errlen, "the output '%s' has too many elements (%llu)", prefix, (unsigned long long)total);
+    goto out;
+  }
+  int lsizes[16];
+  const char *lkinds[16];
+  lsizes[0] = 2, lkinds[0] = "2-vector";
+  for (int a = 0; a < naxes; a++)
+    lsizes[a + 1] = sizes[a], lkinds[a + 1] = kinds ? kinds[a] : NULL;
+  if (dcc_nrrd_write(lpath, int_type, naxes + 1, lsizes, lkinds, lens, err, errlen) != 0)
+    goto out;
+  if (total == 0) {
+    *data_skipped = 1;
+    rc = 0;
+    goto out;
+  }
+  if (write_data(dpath, seqs, nseq, total, ncomp, comp_kind, type, err, errlen) != 0) {
+    dcc_remove_output(lpath);
+    goto out;
+  }
+  rc = 0;
+out:
+  free(lpath);
+  free(dpath);
+  free(lens);
+  return rc;
+}
+
+int dcc_seq_remove_output(const char *prefix, const char *suffix)
+{
+  size_t plen = strlen(prefix) + strlen(suffix) + 16;
+  char *p = malloc(plen);
+  if (!p)
+    return -1;
+  snprintf(p, plen, "%s-len%s.nrrd", prefix, suffix);
+  int rc = dcc_remove_output(p);
+  snprintf(p, plen, "%s-data%s.nrrd", prefix, suffix);
+  rc |= dcc_remove_output(p);
+  free(p);
+  return rc;
+}
