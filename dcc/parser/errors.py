@@ -124,11 +124,7 @@ def syntax_error(e: UnexpectedInput, text: str, terminals: dict[str, str]) -> Co
         span = Span.point(e.line, e.column)
         if ch == '"':
             return CompileError(Diagnostic(span, "unterminated string literal", "error", "E001"))
-        hint = ""
-        if ch == "@":
-            hint = (" ('@' is not a Diderot operator here: use ⊛, ⊗ or •; the 2.0 sequence "
-                    "concatenation '@' is not supported by dcc yet)")
-        return CompileError(Diagnostic(span, f"unexpected character '{ch}'{hint}", "error", "E001"))
+        return CompileError(Diagnostic(span, f"unexpected character '{ch}'", "error", "E001"))
     assert isinstance(e, UnexpectedToken)
     tok = e.token
     if comment is not None and (tok.type == "$END" or comment <= _offset(text, tok.line, tok.column)):

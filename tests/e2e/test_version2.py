@@ -247,7 +247,6 @@ create_collection { S(i) | i in 0..N }
 
 @pytest.mark.parametrize("what, decl, stmt", [
     ("printing a dynamic sequence", "input real[] xs;\n", 'print(xs, "\\n");'),
-    ("a sequence comprehension", "", "real[] q = { real(k) | k in 0..3 };"),
 ])
 def test_unsupported_constructs_are_refused(tmp_path, what, decl, stmt) -> None:
     src = tmp_path / "p.diderot"

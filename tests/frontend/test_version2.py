@@ -205,7 +205,8 @@ def test_sequence_literal_coerces_its_ints() -> None:
     s = t.decls[1].init
     assert str(s.ty) == "real{3}" and [e.ty == REAL for e in s.elems] == [True] * 3
     assert isinstance(s.elems[0], A.Prim) and s.elems[0].op == "int2real"
-    assert str(t.decls[2].init.ty) == "real{2}"
+    d = t.decls[2].init        # fixed -> dynamic is an explicit seq_to_dyn
+    assert str(d.ty) == "real{}" and d.op == "seq_to_dyn" and str(d.args[0].ty) == "real{2}"
     bad = program("real[2] s = {1, 2, 3};\n", v=2)
     with pytest.raises(CompileError, match=r"expected real\[2\] but got int\[3\]"):
         check(parse(bad), bad)
