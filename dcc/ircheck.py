@@ -31,7 +31,7 @@ LOW_OPS = {
     "img_t", "img_size", "ictl", "img_load", "pack", "eigen2", "eigen3", "aget",
     "vconst", "vsplat", "vmul", "vadd", "vdot", "vdott", "vload_row",
     "strand_get", "dseq_len", "dseq_get", "dseq_empty", "dseq_make", "dseq_append",
-    "dseq_prepend", "dseq_concat", "aget_dyn", "num_active", "num_stable", "num_strands",
+    "dseq_prepend", "dseq_concat", "dseq_push", "aget_dyn", "num_active", "num_stable", "num_strands",
     "int_extreme", "nbhd_load", "sepdot", "vlane", "call", "r2w", "w2r", "awiden",
 }
 # real arithmetic: the result and every real argument have one real type

@@ -364,8 +364,9 @@ class FuncEmitter:
         match s.op:
             case "dseq_make":
                 return f"dcc_seq_make(X, {int(s.attr('n'))}, {ncomp}, {kind}, {lit(a)})"
-            case "dseq_append":
-                return f"dcc_seq_append(X, {a[0]}, {lit(a[1:])}, {ncomp}, {kind})"
+            case "dseq_append" | "dseq_push":
+                fn = "dcc_seq_append" if s.op == "dseq_append" else "dcc_seq_push"
+                return f"{fn}(X, {a[0]}, {lit(a[1:])}, {ncomp}, {kind})"
             case "dseq_prepend":
                 return f"dcc_seq_prepend(X, {lit(a[1:])}, {a[0]}, {ncomp}, {kind})"
         return f"dcc_seq_concat(X, {a[0]}, {a[1]}, {ncomp}, {kind})"
@@ -452,7 +453,7 @@ class FuncEmitter:
                 return f"dcc_seq_length({a[0]})"
             case "dseq_empty":
                 return "&dcc_seq_empty"
-            case "dseq_make" | "dseq_append" | "dseq_prepend" | "dseq_concat":
+            case "dseq_make" | "dseq_append" | "dseq_prepend" | "dseq_concat" | "dseq_push":
                 return self.dseq(s, a)
             case "dseq_get":
                 site = c_string(str(s.attr("site")))

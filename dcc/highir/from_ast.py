@@ -520,7 +520,9 @@ class Translator:
         def body(bb: ir.Builder, cc: Ctx) -> None:
             v = self.expr(e.body, bb, cc)
             a = self.read_slot(acc, bb, cc)
-            self.write_slot(acc, bb.let(e.ty, "dseq_append", (a, v)), bb, cc)
+            # the accumulator is the comprehension's own (no other name can hold it), so
+            # the element is appended in place
+            self.write_slot(acc, bb.let(e.ty, "dseq_push", (a, v)), bb, cc)
 
         self.for_each(e.var, e.domain, body, set(), b, ctx, (acc,))
         return self.read_slot(acc, b, ctx)
@@ -741,7 +743,7 @@ class Translator:
 
 STARTED = "dcc$started"  # hidden state: the strand's start method has run
 # dynamic sequences as values: `s @ e`, `e @ s`, `s @ t`, and a fixed sequence (or none: `{}`) as T[]
-DSEQ_OPS = frozenset({"dseq_append", "dseq_prepend", "dseq_concat", "seq_to_dyn"})
+DSEQ_OPS = frozenset({"dseq_append", "dseq_prepend", "dseq_concat", "seq_to_dyn", "dseq_push"})
 
 
 def _run_start_first(start: A.Method) -> A.Stmt:

@@ -259,7 +259,7 @@ class Lowerer:
                 return self.seq_index(s, args[0], sc[1], lb)
             case "length":
                 return LV((), (lb.op(INT, "dseq_len", (sc[0],)),))
-            case "seq_to_dyn" | "dseq_append" | "dseq_prepend" | "dseq_concat":
+            case "seq_to_dyn" | "dseq_append" | "dseq_prepend" | "dseq_concat" | "dseq_push":
                 return LV((), (self.dseq(s.op, ty, args, lb),))
             case "img_size":            # size(img): int{d}, the sizes of the axes, x first
                 n = ty.n
@@ -350,8 +350,8 @@ class Lowerer:
             case "seq_to_dyn":
                 n = args[0].shape[0]
                 return lb.op(ty, "dseq_make", args[0].elems, (("n", n),) + attrs)
-            case "dseq_append":
-                return lb.op(ty, "dseq_append", (args[0].elems[0],) + args[1].elems, attrs)
+            case "dseq_append" | "dseq_push":
+                return lb.op(ty, op, (args[0].elems[0],) + args[1].elems, attrs)
             case "dseq_prepend":
                 return lb.op(ty, "dseq_prepend", (args[1].elems[0],) + args[0].elems, attrs)
             case _:

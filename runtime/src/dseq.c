@@ -15,10 +15,12 @@ const dcc_seq dcc_seq_empty = {0, 1, DCC_SEQ_REAL, NULL, 0};
 typedef struct seq_obj {
   dcc_seq s;
   struct seq_obj *next;
+  uint32_t cap;       /* a comprehension's accumulator (SEQ_OWN): room for cap elements */
 } seq_obj;
 
 #define SEQ_HEAP 1u   /* dcc_seq.gc: owned by a heap */
 #define SEQ_MARK 2u   /* reachable (during a collection) */
+#define SEQ_OWN 4u    /* data is a separate allocation (dcc_seq_push) */
 
 static size_t esize(int kind) { return kind == DCC_SEQ_INT ? sizeof(dcc_int) : sizeof(dcc_real); }
 
@@ -101,6 +103,41 @@ const dcc_seq *dcc_seq_concat(dcc_ctx *X, const dcc_seq *a, const dcc_seq *b, in
   return r;
 }
 
+const dcc_seq *dcc_seq_push(dcc_ctx *X, const dcc_seq *acc, const void *elem, int ncomp, int kind)
+{
+  size_t es = (size_t)ncomp * esize(kind);
+  seq_obj *o;
+  if (acc && (acc->gc & SEQ_OWN)) {
+    o = (seq_obj *)(void *)acc;
+  } else { /* the first element: a new accumulator (acc is the empty sequence) */
+    o = malloc(sizeof *o);
+    if (!o) {
+      dcc_fail(X, "out of memory for a sequence");
+      return &dcc_seq_empty;
+    }
+    o->s = (dcc_seq){0, ncomp, kind, NULL, SEQ_HEAP | SEQ_OWN};
+    o->cap = 0;
+    o->next = X->seq_heap;
+    X->seq_heap = o;
+  }
+  if (o->s.n == o->cap) {
+    if (o->cap >= UINT32_MAX / 2) {
+      dcc_fail(X, "a sequence would have more than %u elements", o->cap);
+      return &o->s;
+    }
+    uint32_t cap = o->cap ? 2 * o->cap : 8;
+    void *d = realloc(o->s.data, (size_t)cap * es);
+    if (!d) {
+      dcc_fail(X, "out of memory for a sequence of %u elements", cap);
+      return &o->s;
+    }
+    o->s.data = d, o->cap = cap;
+  }
+  memcpy((char *)o->s.data + (size_t)o->s.n * es, elem, es);
+  o->s.n++;
+  return &o->s;
+}
+
 /* ---- collection (the world calls these; dcc_world_collect is in world.c) ---- */
 
 void dcc_seq_mark(const dcc_seq *s)
@@ -118,11 +155,13 @@ uint64_t dcc_seq_sweep(void **heap)
   while (*link) {
     seq_obj *o = *link;
     if (o->s.gc & SEQ_MARK) {
-      o->s.gc = SEQ_HEAP;
+      o->s.gc &= ~SEQ_MARK;
       kept++;
       link = &o->next;
     } else {
       *link = o->next;
+      if (o->s.gc & SEQ_OWN)
+        free(o->s.data);
       free(o);
     }
   }
@@ -142,6 +181,8 @@ void dcc_seq_heap_free(void **heap)
   seq_obj *o = *heap;
   while (o) {
     seq_obj *next = o->next;
+    if (o->s.gc & SEQ_OWN)
+      free(o->s.data);
     free(o);
     o = next;
   }

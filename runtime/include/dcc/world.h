@@ -207,6 +207,9 @@ const dcc_seq *dcc_seq_make(dcc_ctx *X, uint32_t n, int ncomp, int kind, const v
 const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, int ncomp, int kind);
 const dcc_seq *dcc_seq_prepend(dcc_ctx *X, const void *elem, const dcc_seq *s, int ncomp, int kind);
 const dcc_seq *dcc_seq_concat(dcc_ctx *X, const dcc_seq *a, const dcc_seq *b, int ncomp, int kind);
+/* A comprehension's accumulator with elem appended in place (amortized O(1)): acc is
+ * the empty sequence or what the previous push returned, and nothing else holds it. */
+const dcc_seq *dcc_seq_push(dcc_ctx *X, const dcc_seq *acc, const void *elem, int ncomp, int kind);
 /* Frees every heap sequence not reachable from the world's states and globals
  * (called by the world itself after creation and each superstep; sequential). */
 void dcc_world_collect(dcc_world *W);
