@@ -125,6 +125,7 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
     if opts.library:
         from dcc.libdriver import finish_library
         return finish_library(opts, res, low, timings, run_phase)
+    low.info["snapshot"] = opts.snapshot
     c_text = run_phase("c", timings, emit_module, low, Path(opts.source).name)
     res["c"] = c_text
     if opts.emit_c:
@@ -182,7 +183,7 @@ def _quick_key(text: str, opts: Options) -> str:
     h.update(f"double={opts.double} long_int={opts.long_int} portable={opts.portable} "
              f"cc={os.environ.get('CC', 'cc')} name={Path(opts.source).name}".encode())
     h.update(repr(opts.consts).encode())
-    h.update(f"sanitize={opts.sanitize}".encode())
+    h.update(f"sanitize={opts.sanitize} snapshot={opts.snapshot}".encode())
     if not opts.portable:
         from dcc.codegen_c.build import cc, host_target
         h.update(host_target(cc())[1].encode())
@@ -237,6 +238,10 @@ def parse_args(argv: list[str]) -> Options:
                     help="build the executable and its runtime with the C compiler's sanitizers: "
                          "address,undefined (or a subset) or thread; any finding stops the run with "
                          "the sanitizer's report (default: $DCC_SANITIZE)")
+    ap.add_argument("--snapshot", action="store_true",
+                    help="executables take -s N (write the state of every strand after creation and "
+                         "every N steps) and -sp PREFIX / -sp-<name> PREFIX; libraries get "
+                         "NS_snapshot_<output>")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
     ap.add_argument("--stats", action="store_true",
@@ -278,7 +283,8 @@ def parse_args(argv: list[str]) -> Options:
                    use_cache=not (a.no_cache or a.stats), timings=a.timings or a.stats,
                    stats=a.stats, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after,
-                   library=a.library, namespace=a.namespace, json=a.json, consts=consts)
+                   library=a.library, namespace=a.namespace, json=a.json, consts=consts,
+                   snapshot=a.snapshot)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,3 +27,4 @@ class Options:
     namespace: str | None = None     # the library's C prefix (default: from the file stem)
     json: bool = False               # --json: print the program's JSON description
     consts: tuple[tuple[str, str], ...] = ()  # --C<name>=<value>: values of `const` globals
+    snapshot: bool = False           # --snapshot: executables take -s N / -sp, libraries get NS_snapshot_<x>

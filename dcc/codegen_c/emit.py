@@ -651,7 +651,7 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "NOUTPUTS": str(len(outputs)),
         # a dynamic-sequence output's path is the prefix of its -len/-data files
         "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}'
-                                  f'{"" if is_dynseq(st.slot.ty) else ".nrrd"}"}},' for st in outputs),
+                                  f'{"" if is_dynseq(st.slot.ty) else ".nrrd"}", NULL}},' for st in outputs),
         "UNWRITE": "\n".join(f"    if (nwritten > {i}) "
                              + (f'dcc_seq_remove_output(outputs[{i}].path, "");' if is_dynseq(st.slot.ty)
                                 else f"dcc_remove_output(outputs[{i}].path);")
@@ -670,8 +670,11 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "PRINTS": "1" if _strands_print(mod) else "0",
         **_seq_roots(mod),
         "INIT_CALL": _init_call(len(mod.iter_names)),
-        "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)
-                                   for i, st in enumerate(outputs)),
+        "OUTPUT_FUNCS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)
+                                  for i, st in enumerate(outputs)),
+        "WRITE_CALLS": "\n".join(f"        case {i}: r = dcc_write_output_{i}(prog, S, sel, nout, ext, path, suffix); break;"
+                                 for i in range(len(outputs))),
+        "SNAPSHOT": "1" if mod.info.get("snapshot") else "0",
     }
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)
@@ -717,44 +720,47 @@ def _init_call(niters: int) -> str:
 
 
 def _write_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> str:
-    """One output NRRD: components first, then the grid axes (last iterator fastest)
-    or, for a collection, one list axis of the stable strands."""
+    """The C function writing output i: one NRRD, components first, then the grid axes
+    (last iterator fastest) or, for a collection, one list axis of the selected strands;
+    to `path`, or for a snapshot (suffix "-NNNN") to path + suffix + ".nrrd"."""
     ty = st.slot.ty
-    if is_dynseq(ty):
-        return _write_seq_output(i, st, niters, collection)
-    shape = shape_of(ty)
-    ncomp = math.prod(shape) if shape else 1
-    name = "sv_" + _cname(st.slot.name)
-    if isinstance(scalar_of(ty), BoolTy):       # int[3] and bool[2] outputs too
-        ctype_, nt = "uint8_t", "DCC_NRRD_UINT8"
-    elif isinstance(scalar_of(ty), IntTy):
-        ctype_, nt = "dcc_int", "DCC_NRRD_INT32_OR_64"
-    else:
-        ctype_, nt = "dcc_real", "DCC_NRRD_REAL"
-    kind = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix",
-            (3, 3): "3D-matrix"}.get(shape, "list" if shape else None)
-    src = f"S[sel[k]].{name}[c]" if shape else f"S[sel[k]].{name}"
-    comp_axes = f"sizes[na] = {ncomp}; kinds[na] = {c_string(kind)}; na++;" if shape else ""
+    head = (f"/* output '{st.slot.name}' */\n"
+            f"static int dcc_write_output_{i}(const char *prog, const dcc_strand_t *S, const uint32_t *sel, "
+            f"size_t nout, const int64_t *dcc_extent, const char *path, const char *suffix)\n{{\n"
+            f"    char err[1024];\n    int rc = 0;\n    (void)dcc_extent;\n")
     if collection:
         axes = 'sizes[na] = (int)nout; kinds[na] = "list"; na++;'
     else:
         axes = (f'for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)dcc_extent[a]; '
                 f'kinds[na] = "space"; na++; }}')
-    return f"""    {{
-        int sizes[8]; const char *kinds[8]; int na = 0;
-        {comp_axes}
-        {axes}
-        {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nout ? nout : 1));
-        if (!buf) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto unwrite; }}
-        for (size_t k = 0; k < nout; k++)
-            for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
-        if (dcc_nrrd_write(outputs[{i}].path, {nt}, na, sizes, kinds, buf, err, sizeof err) != 0) {{
-            fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
-        }}
-        free(buf);
-        if (rc) goto unwrite;
-        nwritten++;
-    }}"""
+    if is_dynseq(ty):
+        return head + _write_seq_output(st, axes) + "    return rc;\n}\n"
+    shape = shape_of(ty)
+    nt, ncomp, kind = _elem_nrrd(ty)
+    ctype_ = {"DCC_NRRD_UINT8": "uint8_t", "DCC_NRRD_INT32_OR_64": "dcc_int"}.get(nt, "dcc_real")
+    name = "sv_" + _cname(st.slot.name)
+    src = f"S[sel[k]].{name}[c]" if shape else f"S[sel[k]].{name}"
+    comp_axes = f"sizes[na] = {ncomp}; kinds[na] = {c_string(kind)}; na++;" if shape else ""
+    return head + f"""    int sizes[8]; const char *kinds[8]; int na = 0;
+    {comp_axes}
+    {axes}
+    char *fpath = suffix ? dcc_snapshot_name(path, suffix) : NULL;
+    {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nout ? nout : 1));
+    if (!buf || (suffix && !fpath)) {{
+        fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog);
+        free(buf); free(fpath);
+        return -1;
+    }}
+    for (size_t k = 0; k < nout; k++)
+        for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
+    if (dcc_nrrd_write(fpath ? fpath : path, {nt}, na, sizes, kinds, buf, err, sizeof err) != 0) {{
+        fprintf(stderr, "%s: %s\\n", prog, err); rc = -1;
+    }}
+    free(buf);
+    free(fpath);
+    return rc;
+}}
+"""
 
 
 def _elem_nrrd(ty: object) -> tuple[str, int, str | None]:
@@ -768,30 +774,22 @@ def _elem_nrrd(ty: object) -> tuple[str, int, str | None]:
     return nt, math.prod(shape) if shape else 1, kind
 
 
-def _write_seq_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> str:
+def _write_seq_output(st: ir.StateInfo, axes: str) -> str:
     """A dynamic-sequence output: <prefix>-len.nrrd ((offset, length) per strand) and
     <prefix>-data.nrrd (the elements), skipped with a warning when all are empty."""
     nt, ncomp, kind = _elem_nrrd(st.slot.ty.elem)
     name = "sv_" + _cname(st.slot.name)
-    if collection:
-        axes = 'sizes[na] = (int)nout; kinds[na] = "list"; na++;'
-    else:
-        axes = (f'for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)dcc_extent[a]; '
-                f'kinds[na] = "space"; na++; }}')
-    return f"""    {{
-        int sizes[8]; const char *kinds[8]; int na = 0, skipped = 0;
-        {axes}
-        const dcc_seq **seqs = malloc(sizeof(*seqs) * (nout ? nout : 1));
-        if (!seqs) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto unwrite; }}
-        for (size_t k = 0; k < nout; k++) seqs[k] = S[sel[k]].{name};
-        if (dcc_seq_write_output(outputs[{i}].path, "", seqs, nout, na, sizes, kinds, {ncomp}, {c_string(kind) if kind else "NULL"},
-                                 {nt}, DCC_NRRD_INT32_OR_64, &skipped, err, sizeof err) != 0) {{
-            fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
-        }} else if (skipped) {{
-            fprintf(stderr, "%s: every sequence of the output '{st.slot.name}' is empty: "
-                            "%s-data.nrrd is not written\\n", prog, outputs[{i}].path);
-        }}
-        free(seqs);
-        if (rc) goto unwrite;
-        nwritten++;
-    }}"""
+    return f"""    int sizes[8]; const char *kinds[8]; int na = 0, skipped = 0;
+    {axes}
+    const dcc_seq **seqs = malloc(sizeof(*seqs) * (nout ? nout : 1));
+    if (!seqs) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); return -1; }}
+    for (size_t k = 0; k < nout; k++) seqs[k] = S[sel[k]].{name};
+    if (dcc_seq_write_output(path, suffix ? suffix : "", seqs, (uint32_t)nout, na, sizes, kinds, {ncomp},
+                             {c_string(kind) if kind else "NULL"}, {nt}, DCC_NRRD_INT32_OR_64, &skipped, err, sizeof err) != 0) {{
+        fprintf(stderr, "%s: %s\\n", prog, err); rc = -1;
+    }} else if (skipped) {{
+        fprintf(stderr, "%s: every sequence of the output '{st.slot.name}' is empty: "
+                        "%s-data%s.nrrd is not written\\n", prog, path, suffix ? suffix : "");
+    }}
+    free(seqs);
+"""

@@ -4,6 +4,7 @@
  *   -<input> V...          one option per program input, taking `count` words
  *   -o,--output FILE       with one output; -o-<name>,--output-<name> with several
  *   -l,--limit N  -n,--nworkers N  -v,--verbose  -t,--timing  -print FILE  -h,--help
+ *   -s,--snapshot N, -sp PREFIX / -sp-<name> PREFIX   (executables built with dcc --snapshot)
  * Inputs also answer to --<input>.  A single-dash word names an input before
  * a run option, a double-dash word a run option's long name before an
  * input, so programs with an input called `n` or `l` keep working.  Values
@@ -22,7 +23,7 @@
 #include <sys/stat.h>
 
 typedef enum { OPT_NONE, OPT_INPUT, OPT_OUTPUT, OPT_HELP, OPT_LIMIT, OPT_NWORKERS,
-               OPT_VERBOSE, OPT_TIMING, OPT_PRINT, OPT_MAXSTRANDS } opt_kind;
+               OPT_VERBOSE, OPT_TIMING, OPT_PRINT, OPT_MAXSTRANDS, OPT_SNAPSHOT, OPT_SNAP_PREFIX } opt_kind;
 
 /* Run options: short (single-dash) name, long name, value placeholder, help. */
 static const struct { opt_kind kind; const char *shrt, *lng, *meta, *help; } run_opts[] = {
@@ -33,6 +34,7 @@ static const struct { opt_kind kind; const char *shrt, *lng, *meta, *help; } run
   {OPT_PRINT, "print", "print", "FILE", "send print output to FILE instead of stdout"},
   {OPT_MAXSTRANDS, "maxstrands", "maxstrands", "N",
    "population cap: fail when 'new' would make more strands (0 = from the memory size)"},
+  {OPT_SNAPSHOT, "s", "snapshot", "N", "write a snapshot of every strand after creation and every N steps"},
   {OPT_HELP, "h", "help", NULL, "print this usage message and exit"},
 };
 #define NRUN ((int)(sizeof run_opts / sizeof run_opts[0]))
@@ -46,6 +48,7 @@ typedef struct {
   dcc_run_opts *opts;
   int argc;
   char **argv;
+  int snapshots;  /* -s and -sp are options (dcc --snapshot) */
 } parser;
 
 typedef struct {
@@ -92,11 +95,24 @@ static option find_output(const parser *P, const char *name, int dashes)
   return (option){OPT_NONE, 0};
 }
 
-static option find_run_opt(const char *name, int dashes)
+/* -sp with one output, -sp-NAME with several (single dash only, as the original). */
+static option find_snap_prefix(const parser *P, const char *name, int dashes)
+{
+  if (!P->snapshots || dashes != 1 || strncmp(name, "sp", 2) != 0)
+    return (option){OPT_NONE, 0};
+  if (P->noutputs == 1 && name[2] == '\0')
+    return (option){OPT_SNAP_PREFIX, 0};
+  for (int i = 0; P->noutputs > 1 && i < P->noutputs; i++)
+    if (name[2] == '-' && strcmp(name + 3, P->outputs[i].name) == 0)
+      return (option){OPT_SNAP_PREFIX, i};
+  return (option){OPT_NONE, 0};
+}
+
+static option find_run_opt(const parser *P, const char *name, int dashes)
 {
   for (int i = 0; i < NRUN; i++)
     if (strcmp(name, run_opts[i].lng) == 0 || (dashes == 1 && strcmp(name, run_opts[i].shrt) == 0))
-      return (option){run_opts[i].kind, 0};
+      return (option){run_opts[i].kind == OPT_SNAPSHOT && !P->snapshots ? OPT_NONE : run_opts[i].kind, 0};
   return (option){OPT_NONE, 0};
 }
 
@@ -109,11 +125,13 @@ static option find_option(const parser *P, const char *word)
   const char *name = word + dashes;
   if (!*name)
     return none;
-  option o = dashes == 1 ? find_input(P, name) : find_run_opt(name, 2);
+  option o = dashes == 1 ? find_input(P, name) : find_run_opt(P, name, 2);
   if (o.kind == OPT_NONE)
-    o = dashes == 1 ? find_run_opt(name, 1) : find_input(P, name);
+    o = dashes == 1 ? find_run_opt(P, name, 1) : find_input(P, name);
   if (o.kind == OPT_NONE)
     o = find_output(P, name, dashes);
+  if (o.kind == OPT_NONE)
+    o = find_snap_prefix(P, name, dashes);
   return o;
 }
 
@@ -259,6 +277,10 @@ static int set_run_opt(const parser *P, int *i, opt_kind kind)
     if (parse_int(val, 0, UINT32_MAX - 1, &v))
       return fail(P, "bad value '%s' for %s (expected a strand count >= 0)", val, opt);
     P->opts->max_strands = (uint64_t)v;
+  } else if (kind == OPT_SNAPSHOT) {
+    if (parse_int(val, 0, UINT32_MAX, &v))
+      return fail(P, "bad value '%s' for %s (expected a step count >= 0)", val, opt);
+    P->opts->snapshot = (uint32_t)v;
   } else if (kind == OPT_NWORKERS) {
     if (parse_int(val, 0, 1 << 20, &v))
       return fail(P, "bad value '%s' for %s (expected a worker count >= 0)", val, opt);
@@ -325,10 +347,20 @@ static void usage(const parser *P, const char *summary)
       snprintf(flag, sizeof flag, "-o-%s,--output-%s FILE", o->name, o->name);
     print_row(stdout, flag, "");
     printf("output '%s' (default: \"%s\")\n", o->name, o->path ? o->path : "");
+    if (P->snapshots) {
+      if (P->noutputs == 1)
+        snprintf(flag, sizeof flag, "-sp PREFIX");
+      else
+        snprintf(flag, sizeof flag, "-sp-%s PREFIX", o->name);
+      print_row(stdout, flag, "");
+      printf("snapshots of '%s' as PREFIX-NNNN.nrrd (default: \"%s\")\n", o->name, o->name);
+    }
   }
   printf("\nOptions:\n");
   for (int i = 0; i < NRUN; i++) {
     const char *s = run_opts[i].shrt, *l = run_opts[i].lng, *m = run_opts[i].meta;
+    if (run_opts[i].kind == OPT_SNAPSHOT && !P->snapshots)
+      continue;
     if (strcmp(s, l) == 0)
       snprintf(flag, sizeof flag, "-%s%s%s", s, m ? " " : "", m ? m : "");
     else if (find_input(P, s).kind == OPT_INPUT) /* -s names an input */
@@ -418,6 +450,13 @@ static int handle_word(const parser *P, int *i, int *help)
     P->outputs[o.index].path = val;
     return 0;
   }
+  case OPT_SNAP_PREFIX: {
+    const char *val;
+    if (take_values(P, i, 1, &val))
+      return -1;
+    P->outputs[o.index].snap = val;
+    return 0;
+  }
   case OPT_HELP:
     *help = 1;
     return 1;
@@ -430,8 +469,17 @@ int dcc_parse_args(int argc, char **argv, const char *prog, const char *summary,
                    dcc_arg *inputs, int ninputs, dcc_output_arg *outputs, int noutputs,
                    dcc_run_opts *opts)
 {
-  parser P = {prog, inputs, ninputs, outputs, noutputs, opts, argc, argv};
-  *opts = (dcc_run_opts){0, 0, 0, 0, NULL, 0};
+  return dcc_parse_args_snap(argc, argv, prog, summary, inputs, ninputs, outputs, noutputs, opts, 0);
+}
+
+int dcc_parse_args_snap(int argc, char **argv, const char *prog, const char *summary,
+                        dcc_arg *inputs, int ninputs, dcc_output_arg *outputs, int noutputs,
+                        dcc_run_opts *opts, int snapshots)
+{
+  parser P = {prog, inputs, ninputs, outputs, noutputs, opts, argc, argv, snapshots};
+  *opts = (dcc_run_opts){0, 0, 0, 0, NULL, 0, 0};
+  for (int i = 0; i < noutputs; i++)
+    outputs[i].snap = NULL;
   for (int i = 0; i < ninputs; i++)
     inputs[i].is_set = 0;
   int help = 0;

@@ -315,3 +315,12 @@ int dcc_seq_remove_output(const char *prefix, const char *suffix)
   free(p);
   return rc;
 }
+
+char *dcc_snapshot_name(const char *prefix, const char *suffix)
+{
+  size_t n = strlen(prefix) + strlen(suffix) + 6;
+  char *p = malloc(n);
+  if (p)
+    snprintf(p, n, "%s%s.nrrd", prefix, suffix);
+  return p;
+}

@@ -45,9 +45,9 @@ int main(int argc, char **argv)
     {"l", "shadowing l", "int", DCC_ARG_INT, 1, 1, &l, 0},
   };
   int ninputs = strcmp(variant, "shadow") == 0 ? 9 : 7;
-  dcc_output_arg outputs[2] = {{"out", "out.nrrd"}, {"b", "b.nrrd"}};
+  dcc_output_arg outputs[2] = {{"out", "out.nrrd", NULL}, {"b", "b.nrrd", NULL}};
   if (strcmp(variant, "many") == 0)
-    outputs[0] = (dcc_output_arg){"a", "a.nrrd"};
+    outputs[0] = (dcc_output_arg){"a", "a.nrrd", NULL};
   int noutputs = strcmp(variant, "many") == 0 ? 2 : 1;
   dcc_run_opts opts;
   int rc = dcc_parse_args(argc, argv, "args_tool", "Test program for dcc_parse_args.", inputs,

@@ -3,6 +3,67 @@
  * output as one NRRD file: the whole grid for `initially [...]`, the stable
  * strands in strand order for `initially {...}`. */
 
+#define DCC_SNAPSHOT @@SNAPSHOT@@
+
+@@OUTPUT_FUNCS@@
+/* Writes every output (suffix NULL: to its path) or a snapshot of every output
+ * (suffix "-NNNN": to its snapshot prefix, default the output's name, + suffix):
+ * the strands of a grid, the stable strands of a collection (a snapshot: the alive
+ * ones).  Counts the outputs written in *nwritten; 0 or -1 (message printed). */
+static int dcc_write_outputs(dcc_world *W, const char *prog, const int64_t *ext,
+                             const dcc_output_arg *outputs, int noutputs, const char *suffix, int *nwritten)
+{
+    uint32_t nall = dcc_world_nstrands(W), nout = 0;
+    const uint8_t *status = dcc_world_status(W);
+    uint32_t *sel = malloc(sizeof(uint32_t) * (nall ? nall : 1));
+    if (!sel) { fprintf(stderr, "%s: out of memory writing outputs\n", prog); return -1; }
+    for (uint32_t k = 0; k < nall; k++)
+        if (!@@COLLECTION@@ || (suffix ? status[k] != DCC_ST_DEAD
+                                       : status[k] == DCC_ST_STABLE || status[k] == DCC_ST_STABLE_SYNC))
+            sel[nout++] = k;
+    const dcc_strand_t *S = dcc_world_states(W);
+    int rc = 0;
+    for (int i = 0; i < noutputs && rc == 0; i++) {
+        const char *path = !suffix ? outputs[i].path : outputs[i].snap ? outputs[i].snap : outputs[i].name;
+        int r = -1;
+        switch (i) {
+@@WRITE_CALLS@@
+        default: break;
+        }
+        if (r != 0) rc = -1;
+        else (*nwritten)++;
+    }
+    (void)S; (void)ext;
+    free(sel);
+    return rc;
+}
+
+#if DCC_SNAPSHOT
+/* -s N: snapshot 0000 after creation, then the state after every N steps. */
+static int dcc_run_with_snapshots(dcc_world *W, const char *prog, const int64_t *ext,
+                                  const dcc_output_arg *outputs, int noutputs, uint32_t every, uint32_t limit)
+{
+    char suffix[16];
+    int nw = 0;
+    snprintf(suffix, sizeof suffix, "-%04u", dcc_world_steps(W));
+    if (dcc_write_outputs(W, prog, ext, outputs, noutputs, suffix, &nw) != 0) return 1;
+    uint32_t start = dcc_world_steps(W);
+    while (dcc_world_num_active(W) > 0 && (limit == 0 || dcc_world_steps(W) - start < limit)) {
+        uint32_t taken = dcc_world_steps(W) - start, k = every - dcc_world_steps(W) % every;
+        if (limit && limit - taken < k) k = limit - taken;
+        uint32_t before = dcc_world_steps(W);
+        if (dcc_world_run(W, k) != 0) return -1;
+        uint32_t now = dcc_world_steps(W);
+        if (now == before) break;
+        if (now % every == 0) {
+            snprintf(suffix, sizeof suffix, "-%04u", now);
+            if (dcc_write_outputs(W, prog, ext, outputs, noutputs, suffix, &nw) != 0) return 1;
+        }
+    }
+    return 0;
+}
+#endif
+
 int main(int argc, char **argv)
 {
     static dcc_world_data Ds;
@@ -10,6 +71,7 @@ int main(int argc, char **argv)
     int64_t *const dcc_lo = Ds.lo, *const dcc_extent = Ds.extent;
     const char *prog = argv[0];
     char err[1024];
+    (void)err;
     int rc = 0;
     FILE *print_out = stdout;
     dcc_world *W = dcc_world_new(&dcc_prog, &Ds, NULL);
@@ -24,12 +86,12 @@ int main(int argc, char **argv)
     };
     dcc_output_arg outputs[@@NOUTPUTS@@ + 1] = {
 @@OUTPUT_TABLE@@
-        {NULL, NULL}
+        {NULL, NULL, NULL}
     };
     dcc_run_opts opts;
     memset(&opts, 0, sizeof opts);
-    int pr = dcc_parse_args(argc, argv, prog, "compiled by dcc from " @@SOURCE@@,
-                            inputs, @@NINPUTS_REAL@@, outputs, @@NOUTPUTS@@, &opts);
+    int pr = dcc_parse_args_snap(argc, argv, prog, "compiled by dcc from " @@SOURCE@@,
+                                 inputs, @@NINPUTS_REAL@@, outputs, @@NOUTPUTS@@, &opts, DCC_SNAPSHOT);
     if (pr == 1) { dcc_world_free(W); return 0; }
     if (pr != 0) { dcc_world_free(W); return 1; }
 @@BOOL_POST@@
@@ -71,18 +133,18 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %llu strands of %zu bytes, %d workers\n", prog, (unsigned long long)nstrands,
                 sizeof(dcc_strand_t), dcc_world_nworkers(W));
     if (dcc_world_init_strands(W, dcc_init_block) != 0) goto failed;
+#if DCC_SNAPSHOT
+    if (opts.snapshot > 0) {
+        int sr = dcc_run_with_snapshots(W, prog, dcc_extent, outputs, @@NOUTPUTS@@, opts.snapshot, opts.limit);
+        if (sr < 0) goto failed;
+        if (sr > 0) { rc = 1; goto done; }
+    } else
+#endif
     if (dcc_world_run(W, opts.limit) != 0) goto failed;
     if (opts.verbose && !DCC_BSP)
         fprintf(stderr, "%s: done after %u steps\n", prog, dcc_world_steps(W));
 
-    /* the strands to write, in order */
-    uint32_t nall = dcc_world_nstrands(W), nout = 0;
-    const uint8_t *status = dcc_world_status(W);
-    uint32_t *sel = malloc(sizeof(uint32_t) * (nall ? nall : 1));
-    if (!sel) { fprintf(stderr, "%s: out of memory writing outputs\n", prog); rc = 1; goto done; }
-    for (uint32_t k = 0; k < nall; k++)
-        if (!@@COLLECTION@@ || status[k] == DCC_ST_STABLE || status[k] == DCC_ST_STABLE_SYNC)
-            sel[nout++] = k;
+    uint32_t nout = dcc_world_num_stable(W);
     if (@@COLLECTION@@) {
         uint32_t nact = dcc_world_num_active(W);
         if (nact > 0)
@@ -92,16 +154,16 @@ int main(int argc, char **argv)
         if (nout == 0)
             fprintf(stderr, "%s: no stable strands at the end: the outputs are empty\n", prog);
     }
-    const dcc_strand_t *S = dcc_world_states(W);
     int nwritten = 0;
-@@WRITE_OUTPUTS@@
-    free(sel);
+    if (dcc_write_outputs(W, prog, dcc_extent, outputs, @@NOUTPUTS@@, NULL, &nwritten) != 0) {
+        rc = 1;
+        goto unwrite;
+    }
     if (opts.timing) printf("usr=%f\n", dcc_time_now() - t0);
     goto done;
 unwrite:
     /* an output could not be written: remove the ones that were, so no partial
      * set of results is left behind */
-    free(sel);
 @@UNWRITE@@
     goto done;
 failed:

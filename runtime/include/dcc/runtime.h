@@ -112,6 +112,9 @@ int dcc_nrrd_write(const char *path, int type, int naxes, const int *sizes,
 /* Removes an output written earlier by dcc_nrrd_write when a later one failed:
  * only a regular file (never a device, FIFO or link).  0 or -1. */
 int dcc_remove_output(const char *path);
+/* prefix + suffix + ".nrrd" (a snapshot's file name, suffix "-NNNN"), malloc'd; NULL
+ * when out of memory. */
+char *dcc_snapshot_name(const char *prefix, const char *suffix);
 /* Bytes per sample of a DCC_NRRD_* type (0 for an unknown type). */
 size_t dcc_nrrd_type_size(int type);
 
@@ -146,6 +149,7 @@ typedef struct {
 typedef struct {
   const char *name;   /* output name */
   const char *path;   /* in: default file name "<name>.nrrd"; out: chosen path */
+  const char *snap;   /* out: the snapshot prefix given with -sp / -sp-<name> (NULL: none given) */
 } dcc_output_arg;
 typedef struct {
   uint32_t limit;     /* -l/--limit N, superstep limit, 0 = unlimited (default 0) */
@@ -154,6 +158,7 @@ typedef struct {
   int timing;         /* -t/--timing: program prints "usr=<seconds>" */
   const char *print_file; /* -print FILE or NULL */
   uint64_t max_strands; /* -maxstrands N, population cap; 0 = default (from the memory size) */
+  uint32_t snapshot;  /* -s/--snapshot N (dcc --snapshot only): a snapshot every N steps, 0 = none */
 } dcc_run_opts;
 /* Parses the hest-style command line of the original Diderot executables:
  * -name/--name for each input; -o/--output FILE with one output, or
@@ -168,6 +173,12 @@ typedef struct {
 int dcc_parse_args(int argc, char **argv, const char *prog, const char *summary,
                    dcc_arg *inputs, int ninputs, dcc_output_arg *outputs, int noutputs,
                    dcc_run_opts *opts);
+/* The same, for executables built with dcc --snapshot when `snapshots` is nonzero:
+ * -s,--snapshot N and the snapshot prefixes -sp PREFIX (one output) or
+ * -sp-<name> PREFIX (several) are options too (without it, -s is an unknown option). */
+int dcc_parse_args_snap(int argc, char **argv, const char *prog, const char *summary,
+                        dcc_arg *inputs, int ninputs, dcc_output_arg *outputs, int noutputs,
+                        dcc_run_opts *opts, int snapshots);
 
 /* ---- eigensystems of symmetric matrices ----
  * m is row-major; only the upper triangle is read.  Eigenvalues are sorted
