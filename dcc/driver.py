@@ -122,10 +122,10 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
         stage = {"high": high, "mid": mid, "low": low}[opts.ir_stage]
         res["ir_text"] = irprint.print_module(stage, opts.print_ir)
         return res
+    low.info["snapshot"] = opts.snapshot
     if opts.library:
         from dcc.libdriver import finish_library
         return finish_library(opts, res, low, timings, run_phase)
-    low.info["snapshot"] = opts.snapshot
     c_text = run_phase("c", timings, emit_module, low, Path(opts.source).name)
     res["c"] = c_text
     if opts.emit_c:

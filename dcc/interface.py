@@ -9,7 +9,7 @@ original compiler's `--json` (reference-semantics 5.9) where it has one:
      "target", "strands": "array" | "collection", "grid": [iterator names],
      "inputs":  [{"name", "type", "type-text", "shape", "description",
                   "has-default", "default", "default-expr", "set", "get"}],
-     "outputs": [{"name", "type", "type-text", "shape", "get", "write"}],
+     "outputs": [{"name", "type", "type-text", "shape", "get", "write", "snapshot"}],
      "state":   [{"name", "type", "type-text", "shape", "output"}]}
 
 Types are "int", "bool", "string", {"kind": "tensor", "shape"} (real is the
@@ -117,7 +117,7 @@ def _source_text(text: str, span) -> str:
 
 
 def describe(typed: A.Program, source_file: str, source_text: str, namespace: str,
-             double: bool, long_int: bool) -> dict:
+             double: bool, long_int: bool, snapshot: bool = False) -> dict:
     """The JSON description (a dict) of a type-checked program."""
     ns = namespace
     inputs = []
@@ -140,7 +140,8 @@ def describe(typed: A.Program, source_file: str, source_text: str, namespace: st
     state = [{"name": s.name, "type": type_json(s.ty), "type-text": str(s.ty),
               "shape": value_shape(s.ty), "output": s.output} for s in strand.state]
     outputs = [{"name": s["name"], "type": s["type"], "type-text": s["type-text"], "shape": s["shape"],
-                "get": f"{ns}_output_get_{s['name']}", "write": f"{ns}_output_write_{s['name']}"}
+                "get": f"{ns}_output_get_{s['name']}", "write": f"{ns}_output_write_{s['name']}",
+                "snapshot": f"{ns}_snapshot_{s['name']}" if snapshot else None}
                for s in state if s["output"]]
     init = typed.initially
     return {

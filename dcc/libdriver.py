@@ -25,7 +25,8 @@ def namespace_of(opts: Options) -> str:
 
 def description(opts: Options, res: dict) -> dict:
     src: Source = res["source"]
-    return describe(res["typed"], opts.source, src.text, namespace_of(opts), opts.double, opts.long_int)
+    return describe(res["typed"], opts.source, src.text, namespace_of(opts), opts.double, opts.long_int,
+                    opts.snapshot)
 
 
 def json_text(opts: Options, res: dict) -> str:

@@ -108,11 +108,12 @@ def _load(dest: Path, ns: str, key: str) -> ModuleType:
 
 
 def compile(source: str | os.PathLike, double: bool = False, long_int: bool = False,
-            namespace: str | None = None, use_cache: bool = True, portable: bool = False):
+            namespace: str | None = None, use_cache: bool = True, portable: bool = False,
+            snapshot: bool = False):
     """Compile a Diderot program (cached) and load it: a dcc.Program.
 
     The options are the command line's (--double, --long-int, --namespace,
-    --no-cache, --portable).
+    --no-cache, --portable, --snapshot: worlds get snapshot()).
 
     Raises FileNotFoundError for a missing file, ProgramError (with the
     file:line:col: diagnostics) when the program does not compile."""
@@ -127,7 +128,7 @@ def compile(source: str | os.PathLike, double: bool = False, long_int: bool = Fa
         raise ValueError(why)
     text = path.read_text(encoding="utf-8")
     opts = Options(source=str(path), library=True, namespace=ns, double=double, long_int=long_int,
-                   use_cache=use_cache, portable=portable)
+                   use_cache=use_cache, portable=portable, snapshot=snapshot)
     key = _key(path, text, opts, ns)
     dest = cache_dir() / f"py-{key}"
     with _lock:

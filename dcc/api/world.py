@@ -323,24 +323,45 @@ class World:
         kind = _kind(d["type"])[1]
         return {"real": self.program.real, "int": self.program.int, "bool": np.uint8}[kind]
 
-    def _output(self, name: str) -> np.ndarray:
+    def _output(self, name: str, mode: str = "output"):
+        """An output (mode "snapshot": of every alive strand, as a snapshot holds them).
+        A dynamic-sequence output is a list with one array (elements, *element shape) per
+        strand, in strand order (a grid's in C order)."""
         prog = self.program
         if name not in prog.outputs:
             raise KeyError(f"{prog.name} has no output '{name}' (its outputs: {', '.join(prog.outputs)})")
         ffi = prog.ffi
+        d = prog.outputs[name]
         with self._lock:
             if self._dirty:
                 raise RunError(f"{prog.name}: no outputs yet: run the world first")
             sizes = ffi.new("uint32_t[8]")
-            na = prog.fn(f"output_shape_{name}")(self._w, sizes)
+            na = prog.fn(f"{mode}_shape_{name}")(self._w, sizes)
             self._check(na < 0, RunError)
             shape = tuple(int(sizes[a]) for a in range(na))[::-1]
-            d = prog.outputs[name]
+            get = prog.fn(f"{mode}_get_{name}")
+            if d["type"]["kind"] == "dynseq":
+                total = int(prog.fn(f"{mode}_count_{name}")(self._w))
+                self._check(total < 0, RunError)
+                lens = np.empty(shape, prog.int)
+                eshape = tuple(d["shape"][1:])
+                data = np.empty((total, *eshape), self._dtype(d))
+                self._check(get(self._w, ffi.cast(ffi.typeof(get).args[1], ffi.from_buffer(lens)),
+                                ffi.cast(ffi.typeof(get).args[2], ffi.from_buffer(data))), RunError)
+                return [data[o:o + n].copy() for o, n in lens.reshape(-1, 2)]
             arr = np.empty(shape, self._dtype(d))
-            ctype = ffi.typeof(prog.fn(f"output_get_{name}")).args[1]
-            self._check(prog.fn(f"output_get_{name}")(self._w, ffi.cast(ctype, ffi.from_buffer(arr))), RunError)
+            self._check(get(self._w, ffi.cast(ffi.typeof(get).args[1], ffi.from_buffer(arr))), RunError)
         grid = 0 if prog.collection else len(prog.description["grid"])
         return OutputArray.wrap(arr, name, "collection" if prog.collection else "grid", len(d["shape"]), grid)
+
+    def snapshot(self) -> dict:
+        """Every output as a snapshot holds it, between runs: the strands of a grid,
+        every alive (active or stable) strand of a collection; dynamic sequences as lists
+        of arrays.  Needs dcc.compile(..., snapshot=True), as the C API's NS_snapshot_<x>."""
+        prog = self.program
+        if getattr(prog.lib, f"{prog.namespace}_snapshot_shape_{next(iter(prog.outputs))}", None) is None:
+            raise RunError(f"{prog.name}: compiled without snapshots: use dcc.compile(..., snapshot=True)")
+        return {name: self._output(name, "snapshot") for name in prog.outputs}
 
     def _write_output(self, name: str, path) -> None:
         prog = self.program

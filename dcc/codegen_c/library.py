@@ -198,24 +198,56 @@ def _state_parts(mod: ir.Module, declared: list[str], ns: str) -> dict[str, str]
         sget = f"bool {ns}_state_get_{n}({ns}_world_t *w, {api} *buf)"
         decls.append(f"{ns}_API {sget};")
         funcs.append(f"{sget}\n{{\n    return dcc_lib_state_get(w, {j}, buf);\n}}\n")
-        if st.output:
-            shp = f"int {ns}_output_shape_{n}({ns}_world_t *w, uint32_t *sizes)"
-            get = f"bool {ns}_output_get_{n}({ns}_world_t *w, {api} *buf)"
-            wr = f"bool {ns}_output_write_{n}({ns}_world_t *w, const char *path)"
-            funcs.append(f"{shp}\n{{\n    return dcc_lib_output_shape(w, {j}, sizes);\n}}\n\n"
-                         f"{get}\n{{\n    return dcc_lib_output_get(w, {j}, buf);\n}}\n\n"
-                         f"{wr}\n{{\n    return dcc_lib_output_write(w, {j}, path);\n}}\n")
-    outputs = []
+    outputs: list[str] = []
+    modes = ("output", "snapshot") if mod.info.get("snapshot") else ("output",)
     for j, st in enumerate(_state_vars(mod, declared)):
-        if st.output:
-            n = _cname(st.slot.name)
-            api = _state_types(st.slot.ty, ns)[1]
-            outputs += [f"/* output {st.slot.name} */",
-                        f"{ns}_API int {ns}_output_shape_{n}({ns}_world_t *w, uint32_t *sizes);",
-                        f"{ns}_API bool {ns}_output_get_{n}({ns}_world_t *w, {api} *buf);",
-                        f"{ns}_API bool {ns}_output_write_{n}({ns}_world_t *w, const char *path);"]
+        if not st.output:
+            continue
+        n = _cname(st.slot.name)
+        api = _state_types(st.slot.ty, ns)[1]
+        outputs.append(f"/* output {st.slot.name} */")
+        for m in modes:
+            snap = int(m == "snapshot")
+            shp = f"int {ns}_{m}_shape_{n}({ns}_world_t *w, uint32_t *sizes)"
+            get = f"bool {ns}_{m}_get_{n}({ns}_world_t *w, {api} *buf)"
+            wr = f"bool {ns}_{m}_write_{n}({ns}_world_t *w, const char *path)"
+            funcs.append(f"{shp}\n{{\n    return dcc_lib_output_shape(w, {j}, sizes, {snap});\n}}\n\n"
+                         f"{get}\n{{\n    return dcc_lib_output_get(w, {j}, buf, {snap});\n}}\n\n"
+                         f"{wr}\n{{\n    return dcc_lib_output_write(w, {j}, path, {snap});\n}}\n")
+            outputs += [f"{ns}_API {shp};", f"{ns}_API {get};", f"{ns}_API {wr};"]
+        if snap:
+            outputs.append(f"{ns}_API bool {ns}_snapshot_{n}({ns}_world_t *w, const char *path);")
+            funcs.append(f"bool {ns}_snapshot_{n}({ns}_world_t *w, const char *path)\n{{\n"
+                         f"    return dcc_lib_output_write(w, {j}, path, 1);\n}}\n")
+    seq_table = []
+    for j, st in enumerate(st for st in mod.state if st.output and is_dynseq(st.slot.ty)
+                           and st.slot.name in declared):
+        n = _cname(st.slot.name)
+        ety = st.slot.ty.elem
+        shape = shape_of(ety)
+        ncomp = math.prod(shape) if shape else 1
+        _, api, nt = _state_types(ety, ns)
+        kind = c_string(COMPONENT_KINDS.get(shape, "list")) if shape else "NULL"
+        seq_table.append(f"    {{{c_string(st.slot.name)}, offsetof(dcc_strand_t, sv_{n}), {ncomp}, {kind}, {nt}}},")
+        outputs.append(f"/* output {st.slot.name}: a dynamic sequence per strand */")
+        for m in modes:
+            snap = int(m == "snapshot")
+            shp = f"int {ns}_{m}_shape_{n}({ns}_world_t *w, uint32_t *sizes)"
+            cnt = f"int64_t {ns}_{m}_count_{n}({ns}_world_t *w)"
+            get = f"bool {ns}_{m}_get_{n}({ns}_world_t *w, {ns}_int_t *lengths, {api} *data)"
+            wr = f"bool {ns}_{m}_write_{n}({ns}_world_t *w, const char *prefix)"
+            funcs.append(f"{shp}\n{{\n    return dcc_lib_seq_shape(w, {j}, sizes, {snap});\n}}\n\n"
+                         f"{cnt}\n{{\n    return dcc_lib_seq_count(w, {j}, {snap});\n}}\n\n"
+                         f"{get}\n{{\n    return dcc_lib_seq_get(w, {j}, lengths, data, {snap});\n}}\n\n"
+                         f"{wr}\n{{\n    return dcc_lib_seq_write(w, {j}, prefix, {snap});\n}}\n")
+            outputs += [f"{ns}_API {shp};", f"{ns}_API {cnt};", f"{ns}_API {get};", f"{ns}_API {wr};"]
+        if snap:
+            outputs.append(f"{ns}_API bool {ns}_snapshot_{n}({ns}_world_t *w, const char *prefix);")
+            funcs.append(f"bool {ns}_snapshot_{n}({ns}_world_t *w, const char *prefix)\n{{\n"
+                         f"    return dcc_lib_seq_write(w, {j}, prefix, 1);\n}}\n")
     return {"STATE_COPIES": "\n".join(copies), "STATE_TABLE": "\n".join(table),
             "NSTATE": str(len(table)), "STATE_DECLS": "\n".join(decls),
+            "SEQ_TABLE": "\n".join(seq_table), "NSEQVARS": str(len(seq_table)),
             "OUTPUT_FUNCS": "\n".join(funcs), "OUTPUT_DECLS": "\n".join(outputs)}
 
 

@@ -58,6 +58,20 @@ static const dcc_lib_var dcc_lib_vars[@@NSTATE@@ + 1] = {
     {NULL, 0, NULL, 0, 0, NULL}
 };
 
+/* a dynamic-sequence output: where the strand holds it, and its elements */
+typedef struct {
+    const char *name;
+    size_t offset;          /* of the const dcc_seq * in dcc_strand_t */
+    int ncomp;              /* values per element */
+    const char *kind;       /* kind of the data's component axis; NULL: scalar elements */
+    int type;               /* DCC_NRRD_* of the values */
+} dcc_lib_seqvar;
+
+static const dcc_lib_seqvar dcc_lib_seqvars[@@NSEQVARS@@ + 1] = {
+@@SEQ_TABLE@@
+    {NULL, 0, 0, NULL, 0}
+};
+
 @@INPUT_FUNCS@@
 
 /* Loads images and sequences left at their default file; names the inputs still unset. */
@@ -282,8 +296,9 @@ void @@NS@@_clear_print(@@NS@@_world_t *w)
 /* ---- outputs and state ---- */
 
 /* The strands an output holds, as the executable writes them: every strand of
- * a grid, the stable strands of a collection.  -1 before the strands exist. */
-static int dcc_lib_select(@@NS@@_world_t *w, uint32_t **sel, size_t *nout)
+ * a grid, the stable strands of a collection (snap: a snapshot's, the alive
+ * ones).  -1 before the strands exist. */
+static int dcc_lib_select(@@NS@@_world_t *w, uint32_t **sel, size_t *nout, int snap)
 {
     if (w->failed)
         return dcc_lib_fail(w, "the last run failed, so there are no outputs (%s)", dcc_world_error(w->W)), -1;
@@ -296,19 +311,20 @@ static int dcc_lib_select(@@NS@@_world_t *w, uint32_t **sel, size_t *nout)
         return dcc_lib_fail(w, "out of memory"), -1;
     size_t n = 0;
     for (uint32_t k = 0; k < nall; k++)
-        if (!DCC_COLLECTION || status[k] == DCC_ST_STABLE || status[k] == DCC_ST_STABLE_SYNC)
+        if (!DCC_COLLECTION || (snap ? status[k] != DCC_ST_DEAD
+                                     : status[k] == DCC_ST_STABLE || status[k] == DCC_ST_STABLE_SYNC))
             (*sel)[n++] = k;
     *nout = n;
     return 0;
 }
 
 /* The output's axes, fastest first (components, then the grid or the strand list). */
-static int dcc_lib_axes(const @@NS@@_world_t *w, const dcc_lib_var *v, size_t nout, int sizes[8],
+static int dcc_lib_axes(const @@NS@@_world_t *w, const char *kind, int ncomp, size_t nout, int sizes[8],
                         const char *kinds[8])
 {
     int na = 0;
-    if (v->kind)
-        sizes[na] = v->ncomp, kinds[na] = v->kind, na++;
+    if (kind)
+        sizes[na] = ncomp, kinds[na] = kind, na++;
     if (DCC_COLLECTION) {
         sizes[na] = (int)nout, kinds[na] = "list", na++;
     } else {
@@ -318,45 +334,45 @@ static int dcc_lib_axes(const @@NS@@_world_t *w, const dcc_lib_var *v, size_t no
     return na;
 }
 
-static int dcc_lib_output_shape(@@NS@@_world_t *w, int i, uint32_t *out)
+static int dcc_lib_output_shape(@@NS@@_world_t *w, int i, uint32_t *out, int snap)
 {
     uint32_t *sel;
     size_t nout;
     w->err[0] = 0;
-    if (dcc_lib_select(w, &sel, &nout))
+    if (dcc_lib_select(w, &sel, &nout, snap))
         return -1;
     free(sel);
     int sizes[8];
     const char *kinds[8];
-    int na = dcc_lib_axes(w, &dcc_lib_vars[i], nout, sizes, kinds);
+    int na = dcc_lib_axes(w, dcc_lib_vars[i].kind, dcc_lib_vars[i].ncomp, nout, sizes, kinds);
     for (int a = 0; a < na; a++)
         out[a] = (uint32_t)sizes[a];
     return na;
 }
 
-static bool dcc_lib_output_get(@@NS@@_world_t *w, int i, void *buf)
+static bool dcc_lib_output_get(@@NS@@_world_t *w, int i, void *buf, int snap)
 {
     uint32_t *sel;
     size_t nout;
     w->err[0] = 0;
-    if (dcc_lib_select(w, &sel, &nout))
+    if (dcc_lib_select(w, &sel, &nout, snap))
         return true;
     dcc_lib_vars[i].copy(dcc_world_states(w->W), sel, nout, buf);
     free(sel);
     return false;
 }
 
-static bool dcc_lib_output_write(@@NS@@_world_t *w, int i, const char *path)
+static bool dcc_lib_output_write(@@NS@@_world_t *w, int i, const char *path, int snap)
 {
     const dcc_lib_var *v = &dcc_lib_vars[i];
     uint32_t *sel;
     size_t nout;
     w->err[0] = 0;
-    if (dcc_lib_select(w, &sel, &nout))
+    if (dcc_lib_select(w, &sel, &nout, snap))
         return true;
     int sizes[8];
     const char *kinds[8];
-    int na = dcc_lib_axes(w, v, nout, sizes, kinds);
+    int na = dcc_lib_axes(w, v->kind, v->ncomp, nout, sizes, kinds);
     void *buf = malloc(v->esize * (size_t)v->ncomp * (nout ? nout : 1));
     if (!buf) {
         free(sel);
@@ -367,6 +383,103 @@ static bool dcc_lib_output_write(@@NS@@_world_t *w, int i, const char *path)
     char err[1024];
     int rc = dcc_nrrd_write(path, v->type, na, sizes, kinds, buf, err, sizeof err);
     free(buf);
+    return rc != 0 ? dcc_lib_fail(w, "%s", err) : false;
+}
+
+/* ---- dynamic-sequence outputs: (offset, length) per strand, and the elements ---- */
+
+static const dcc_seq *dcc_lib_seq_of(const dcc_strand_t *S, uint32_t k, const dcc_lib_seqvar *v)
+{
+    const dcc_seq *s;
+    memcpy(&s, (const unsigned char *)&S[k] + v->offset, sizeof s);
+    return s;
+}
+
+/* the lengths array's axes: 2, then the grid or the strand list */
+static int dcc_lib_seq_shape(@@NS@@_world_t *w, int i, uint32_t *out, int snap)
+{
+    uint32_t *sel;
+    size_t nout;
+    w->err[0] = 0;
+    if (dcc_lib_select(w, &sel, &nout, snap))
+        return -1;
+    free(sel);
+    int sizes[8];
+    const char *kinds[8];
+    int na = dcc_lib_axes(w, "2-vector", 2, nout, sizes, kinds);
+    (void)i;
+    for (int a = 0; a < na; a++)
+        out[a] = (uint32_t)sizes[a];
+    return na;
+}
+
+static int64_t dcc_lib_seq_count(@@NS@@_world_t *w, int i, int snap)
+{
+    uint32_t *sel;
+    size_t nout;
+    w->err[0] = 0;
+    if (dcc_lib_select(w, &sel, &nout, snap))
+        return -1;
+    const dcc_strand_t *S = dcc_world_states(w->W);
+    int64_t total = 0;
+    for (size_t k = 0; k < nout; k++)
+        total += dcc_seq_length(dcc_lib_seq_of(S, sel[k], &dcc_lib_seqvars[i]));
+    free(sel);
+    return total;
+}
+
+static bool dcc_lib_seq_get(@@NS@@_world_t *w, int i, @@NS@@_int_t *lengths, void *data, int snap)
+{
+    const dcc_lib_seqvar *v = &dcc_lib_seqvars[i];
+    uint32_t *sel;
+    size_t nout;
+    w->err[0] = 0;
+    if (dcc_lib_select(w, &sel, &nout, snap))
+        return true;
+    const dcc_strand_t *S = dcc_world_states(w->W);
+    size_t elems = 0, at = 0;    /* elements and values copied so far */
+    for (size_t k = 0; k < nout; k++) {
+        const dcc_seq *s = dcc_lib_seq_of(S, sel[k], v);
+        size_t n = (size_t)dcc_seq_length(s), m = n * (size_t)v->ncomp;
+        lengths[2 * k] = (@@NS@@_int_t)elems, lengths[2 * k + 1] = (@@NS@@_int_t)n;
+        elems += n;
+        for (size_t j = 0; j < m; j++, at++) {
+            if (v->type == DCC_NRRD_UINT8)
+                ((uint8_t *)data)[at] = ((const dcc_int *)s->data)[j] != 0;
+            else if (v->type == DCC_NRRD_REAL)
+                ((dcc_real *)data)[at] = ((const dcc_real *)s->data)[j];
+            else
+                ((dcc_int *)data)[at] = ((const dcc_int *)s->data)[j];
+        }
+    }
+    free(sel);
+    return false;
+}
+
+static bool dcc_lib_seq_write(@@NS@@_world_t *w, int i, const char *prefix, int snap)
+{
+    const dcc_lib_seqvar *v = &dcc_lib_seqvars[i];
+    uint32_t *sel;
+    size_t nout;
+    w->err[0] = 0;
+    if (dcc_lib_select(w, &sel, &nout, snap))
+        return true;
+    int sizes[8];
+    const char *kinds[8];
+    int na = dcc_lib_axes(w, NULL, 0, nout, sizes, kinds), skipped = 0;
+    const dcc_seq **seqs = malloc(sizeof(*seqs) * (nout ? nout : 1));
+    if (!seqs) {
+        free(sel);
+        return dcc_lib_fail(w, "out of memory writing output '%s'", v->name);
+    }
+    const dcc_strand_t *S = dcc_world_states(w->W);
+    for (size_t k = 0; k < nout; k++)
+        seqs[k] = dcc_lib_seq_of(S, sel[k], v);
+    char err[1024];
+    int rc = dcc_seq_write_output(prefix, "", seqs, (uint32_t)nout, na, sizes, kinds, v->ncomp, v->kind,
+                                  v->type, DCC_NRRD_INT32_OR_64, &skipped, err, sizeof err);
+    free(seqs);
+    free(sel);
     return rc != 0 ? dcc_lib_fail(w, "%s", err) : false;
 }
 

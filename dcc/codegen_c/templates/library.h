@@ -93,7 +93,14 @@ enum { @@NS@@_STRAND_ACTIVE = 0, @@NS@@_STRAND_STABLE = 1, @@NS@@_STRAND_DEAD = 
 /* ---- outputs ----
  * @@NS@@_output_shape_<x> fills sizes[] (at most 8 axes) and returns their
  * number, or -1 when there are no strands yet; @@NS@@_output_get_<x> copies
- * the output into buf, which holds the product of the sizes. */
+ * the output into buf, which holds the product of the sizes.
+ * A dynamic-sequence output x: the shape is that of the lengths (2, then the
+ * strand axes: each strand's (offset, length) in elements), count_<x> the total
+ * number of elements, get_<x> fills lengths and data (count x the element's
+ * components), write_<x>(w, prefix) writes prefix-len.nrrd and prefix-data.nrrd.
+ * With dcc --snapshot, the same functions named snapshot_shape_<x>, ... hold
+ * every alive strand (a collection's active ones too), and snapshot_<x>(w, path)
+ * writes the snapshot file(s) as the executable's -s does. */
 @@OUTPUT_DECLS@@
 
 /* ---- strand state, between runs ----
