@@ -31,7 +31,8 @@ def test_json_is_prog_json(tmp_path):
     assert ins["cmap"]["default"] == "cmap.nrrd"
     assert ins["vol"]["set"] == ["appA_input_set_by_name_vol", "appA_input_set_vol"]
     assert desc["outputs"] == [{"name": "rgba", "type": {"kind": "tensor", "shape": [4]}, "type-text": "vec4",
-                                "shape": [4], "get": "appA_output_get_rgba", "write": "appA_output_write_rgba"}]
+                                "shape": [4], "get": "appA_output_get_rgba", "write": "appA_output_write_rgba",
+                                "snapshot": None}]
 
 
 def test_json_of_a_collection_and_options():

@@ -67,10 +67,13 @@ typedef struct {
     int type;               /* DCC_NRRD_* of the values */
 } dcc_lib_seqvar;
 
-static const dcc_lib_seqvar dcc_lib_seqvars[@@NSEQVARS@@ + 1] = {
+#define DCC_NSEQVARS @@NSEQVARS@@
+#if DCC_NSEQVARS > 0
+static const dcc_lib_seqvar dcc_lib_seqvars[DCC_NSEQVARS + 1] = {
 @@SEQ_TABLE@@
     {NULL, 0, 0, NULL, 0}
 };
+#endif
 
 @@INPUT_FUNCS@@
 
@@ -387,6 +390,7 @@ static bool dcc_lib_output_write(@@NS@@_world_t *w, int i, const char *path, int
 }
 
 /* ---- dynamic-sequence outputs: (offset, length) per strand, and the elements ---- */
+#if DCC_NSEQVARS > 0
 
 static const dcc_seq *dcc_lib_seq_of(const dcc_strand_t *S, uint32_t k, const dcc_lib_seqvar *v)
 {
@@ -482,6 +486,7 @@ static bool dcc_lib_seq_write(@@NS@@_world_t *w, int i, const char *prefix, int 
     free(sel);
     return rc != 0 ? dcc_lib_fail(w, "%s", err) : false;
 }
+#endif
 
 uint32_t @@NS@@_state_count(const @@NS@@_world_t *w)
 {
