@@ -617,6 +617,9 @@ class Translator:
                     has_def = d.default is not None
                     if has_def and isinstance(d.ty, ImageTy | SeqTy) and isinstance(d.default, A.LoadImage):
                         image_defaults[d.name] = d.default.path
+                    elif has_def and isinstance(d.ty, SeqTy) and d.ty.n is None:
+                        raise unsupported(d.default.span, "a dynamic-sequence input's default other than "
+                                                          "a file (load_sequence(\"f.nrrd\"))")
                     elif has_def:
                         self.write_slot(slot, self.expr(d.default, defaults, dctx), defaults, dctx)
                     infos.append(ir.InputInfo(slot, d.desc or "", has_def, str(d.ty)))
