@@ -340,7 +340,7 @@ class World:
             self._check(na < 0, RunError)
             shape = tuple(int(sizes[a]) for a in range(na))[::-1]
             get = prog.fn(f"{mode}_get_{name}")
-            if d["type"]["kind"] == "dynseq":
+            if isinstance(d["type"], dict) and d["type"]["kind"] == "dynseq":
                 total = int(prog.fn(f"{mode}_count_{name}")(self._w))
                 self._check(total < 0, RunError)
                 lens = np.empty(shape, prog.int)
