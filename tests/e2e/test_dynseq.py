@@ -299,15 +299,17 @@ def test_memory_is_bounded_and_values_right(compile_program) -> None:
     np.testing.assert_array_equal(exe.output("total.nrrd"), want)
 
 
-@pytest.mark.parametrize("prog", ["particles", "churn"])
-def test_sanitized_no_findings_no_leaks(tmp_path, prog) -> None:
-    """ASan + UBSan (LeakSanitizer included): no finding, the same bytes as the plain build."""
+@pytest.mark.parametrize("prog, san", [("particles", "address,undefined"), ("churn", "address,undefined"),
+                                       ("particles", "thread")])
+def test_sanitized_no_findings_no_leaks(tmp_path, prog, san) -> None:
+    """ASan + UBSan (LeakSanitizer included), and TSan with 2 workers: no finding, the
+    same bytes as the plain build."""
     p0 = np.random.default_rng(3).uniform(0, 1, (40, 2))
     nrrd.write(str(tmp_path / "ipos.nrrd"), p0.T.copy(), index_order="F")
     src = tmp_path / f"{prog}.diderot"
     src.write_text(PARTICLES if prog == "particles" else CHURN.replace("200", "20"))
     outs = {}
-    for flags in ((), ("--sanitize=address,undefined",)):
+    for flags in ((), (f"--sanitize={san}",)):
         exe = tmp_path / (prog + ("_asan" if flags else ""))
         r = dcc(src, "-o", exe, *flags)
         assert r.returncode == 0, r.stderr
@@ -322,4 +324,4 @@ def test_sanitized_no_findings_no_leaks(tmp_path, prog) -> None:
         assert rr.returncode == 0 and not sanitizer_findings(rr.stderr), rr.stderr[-3000:]
         outs[flags] = sorted((f.name.replace(str(len(flags)), "", 1), f.read_bytes())
                              for f in tmp_path.glob(f"*{len(flags)}-*.nrrd"))
-    assert outs[()] == outs[("--sanitize=address,undefined",)] and outs[()]
+    assert outs[()] == outs[(f"--sanitize={san}",)] and outs[()]
