@@ -86,8 +86,6 @@ def test_int_literal_out_of_range(tmp_path):
 
 
 UNSUPPORTED = {
-    "print_sequence": "strand s(int i) { output real o = 0; update { real{} xs = { real(j) | j in 0..i }; "
-                      "print(xs); stabilize; } }\ninitially [ s(i) | i in 0..3 ];\n",
     "sphere_value": "strand s(vec3 p) { output vec3 pos = p; update { s{} nb = sphere(1.0); "
                     "stabilize; } }\ninitially { s([real(i), 0, 0]) | i in 0..3 };\n",
     "global_image": "image(3)[] img = image(\"x.nrrd\");\nfield#2(3)[] F = bspln3 ⊛ img;\n"

@@ -342,6 +342,15 @@ class FuncEmitter:
 
     def print_call(self, a: ir.Temp) -> str:
         n = self.name(a)
+        if is_dynseq(a.ty):
+            ety, nest, dims = a.ty.elem, "", []
+            while isinstance(ety, SeqTy) and ety.n is not None:
+                nest, dims, ety = nest + "{", dims + [ety.n], ety.elem
+            if isinstance(ety, TensorTy):
+                nest, dims = nest + "[" * len(ety.shape), dims + list(ety.shape)
+            kind = 1 if isinstance(ety, IntTy) else 2 if isinstance(ety, BoolTy) else 0
+            return (f"dcc_sb_seq(X->pr, {n}, {kind}, {len(dims)}, (const int[]){{{', '.join(map(str, dims)) or '0'}}}, "
+                    f"{c_string(nest)});")
         match a.ty:
             case StringTy():
                 return f"dcc_sb_puts(X->pr, {n});"

@@ -570,9 +570,6 @@ class Translator:
                 self.write_slot(ctx.env["$ret"], self.expr(v, b, ctx), b, ctx)
                 self.write_slot(ctx.env["$done"], self.const(b, BOOL, True), b, ctx)
             case A.Print(args=args):
-                for a in args:
-                    if isinstance(a.ty, SeqTy) and a.ty.n is None:
-                        raise unsupported(a.span, "printing a dynamic sequence")
                 b.emit(ir.Print(tuple(self.expr(a, b, ctx) for a in args)))
             case A.Foreach(var=v, domain=dom, body=body):
                 self.for_each(v, dom, lambda bb, cc: self.stmt(body, bb, cc), _assigned(body), b, ctx)

@@ -324,3 +324,43 @@ char *dcc_snapshot_name(const char *prefix, const char *suffix)
     snprintf(p, n, "%s%s.nrrd", prefix, suffix);
   return p;
 }
+
+/* ---- print ---- */
+
+static void sb_elem(dcc_strbuf *b, const dcc_seq *s, int kind, size_t off, int level, int ndim,
+                    const int *dims, const char *nest)
+{
+  if (level == ndim) {
+    if (kind == 0)
+      dcc_sb_real(b, ((const dcc_real *)s->data)[off]);
+    else if (kind == 1)
+      dcc_sb_int(b, ((const dcc_int *)s->data)[off]);
+    else
+      dcc_sb_bool(b, ((const dcc_int *)s->data)[off] != 0);
+    return;
+  }
+  size_t stride = 1;
+  for (int d = level + 1; d < ndim; d++)
+    stride *= (size_t)dims[d];
+  dcc_sb_puts(b, nest[level] == '{' ? "{" : "[");
+  for (int j = 0; j < dims[level]; j++) {
+    if (j)
+      dcc_sb_puts(b, ",");
+    sb_elem(b, s, kind, off + (size_t)j * stride, level + 1, ndim, dims, nest);
+  }
+  dcc_sb_puts(b, nest[level] == '{' ? "}" : "]");
+}
+
+void dcc_sb_seq(dcc_strbuf *b, const dcc_seq *s, int kind, int ndim, const int *dims, const char *nest)
+{
+  size_t per = 1;
+  for (int d = 0; d < ndim; d++)
+    per *= (size_t)dims[d];
+  dcc_sb_puts(b, "{");
+  for (uint32_t i = 0; i < len(s); i++) {
+    if (i)
+      dcc_sb_puts(b, ",");
+    sb_elem(b, s, kind, (size_t)i * per, 0, ndim, dims, nest);
+  }
+  dcc_sb_puts(b, "}");
+}

@@ -325,3 +325,37 @@ def test_sanitized_no_findings_no_leaks(tmp_path, prog, san) -> None:
         outs[flags] = sorted((f.name.replace(str(len(flags)), "", 1), f.read_bytes())
                              for f in tmp_path.glob(f"*{len(flags)}-*.nrrd"))
     assert outs[()] == outs[(f"--sanitize={san}",)] and outs[()]
+
+
+PRINT = """#version 2.0
+input real[] xs;
+strand S (int i) {
+  output real o = 0;
+  update {
+    print(xs, " ", { j * j | j in 0..i }, " ", {} @ [real(i), 0.5], " ", {{1, i}} @ {2, 3}, " ",
+          {i > 0} @ true, " ", {} @ {0.25}, "\\n");
+    stabilize;
+  }
+}
+create_array { S(i) | i in 0..2 }
+"""
+
+
+def test_print_dynamic_sequences(compile_program, tmp_path) -> None:
+    """{a,b}: reals with 9 significant digits, tensors [a,b], fixed sequences {a,b},
+    booleans true/false, the empty sequence {} (reference-semantics 5.6)."""
+    xs = np.array([0.1, 2.0, -3.5], np.float32)
+    nrrd.write(str(tmp_path / "xs.nrrd"), xs)
+    exe = compile_program(PRINT, "pr")
+    out = exe.run("-xs", "xs.nrrd", "-o", "o.nrrd").stdout
+
+    def real(x: float) -> str:
+        return "%.9g" % float(np.float32(x))
+    want = "".join(
+        "{" + ",".join(real(x) for x in xs) + "} "
+        + "{" + ",".join(str(j * j) for j in range(i + 1)) + "} "
+        + "{[" + real(i) + "," + real(0.5) + "]} "
+        + "{{1," + str(i) + "},{2,3}} "
+        + "{" + ("true" if i > 0 else "false") + ",true} "
+        + "{" + real(0.25) + "}\n" for i in range(3))
+    assert out == want

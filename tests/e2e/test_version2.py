@@ -245,19 +245,6 @@ create_collection { S(i) | i in 0..N }
     np.testing.assert_array_equal(exe.output("o.nrrd"), want)
 
 
-@pytest.mark.parametrize("what, decl, stmt", [
-    ("printing a dynamic sequence", "input real[] xs;\n", 'print(xs, "\\n");'),
-])
-def test_unsupported_constructs_are_refused(tmp_path, what, decl, stmt) -> None:
-    src = tmp_path / "p.diderot"
-    src.write_text("#version 2.0\n" + decl + "strand S(int i) {\n  output real o = 0;\n  update { "
-                   + stmt + " stabilize; }\n}\ncreate_array { S(i) | i in 0..1 }\n")
-    r = dcc(src, "-o", tmp_path / "p")
-    assert r.returncode == 1 and f"{what}" in r.stderr and "not supported" in r.stderr, r.stderr
-    line = 4 + decl.count("\n")
-    assert f"p.diderot:{line}:" in r.stderr and "Traceback" not in r.stderr
-
-
 def test_int_and_bool_sequence_outputs_keep_their_type(compile_program) -> None:
     """An int[3] output is written as ints and a bool[2] as uint8 (as the library writes
     them, and as int and bool outputs are), not converted to reals."""

@@ -202,6 +202,9 @@ static inline bool dcc_in_set(uint8_t status, int set)
  * the empty sequence. */
 extern const dcc_seq dcc_seq_empty;
 static inline dcc_int dcc_seq_length(const dcc_seq *s) { return s ? (dcc_int)s->n : 0; }
+/* print: {e0,e1,...} with elements of kind 0 (real), 1 (int) or 2 (bool) of ndim axes of
+ * sizes dims, axis a printed as nest[a]: '[' (a tensor, [a,b]) or '{' (a fixed sequence). */
+void dcc_sb_seq(dcc_strbuf *b, const dcc_seq *s, int kind, int ndim, const int *dims, const char *nest);
 /* n elements of ncomp values of the kind (DCC_SEQ_REAL: dcc_real, DCC_SEQ_INT: dcc_int) */
 const dcc_seq *dcc_seq_make(dcc_ctx *X, uint32_t n, int ncomp, int kind, const void *data);
 const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, int ncomp, int kind);
