@@ -429,6 +429,15 @@ class FuncEmitter:
 
     def print_call(self, a: ir.Temp) -> str:
         n = self.name(a)
+        if is_dynseq(a.ty):
+            ety, nest, dims = a.ty.elem, "", []
+            while isinstance(ety, SeqTy) and ety.n is not None:
+                nest, dims, ety = nest + "{", dims + [ety.n], ety.elem
+            if isinstance(ety, TensorTy):
+                nest, dims = nest + "[" * len(ety.shape), dims + list(ety.shape)
+            kind = 1 if isinstance(ety, IntTy) else 2 if isinstance(ety, BoolTy) else 0
+            return (f"dcc_sb_seq(X->pr, {n}, {kind}, {len(dims)}, (const int[]){{{', '.join(map(str, dims)) or '0'}}}, "
+                    f"{c_string(nest)});")
         match a.ty:
             case StringTy():
                 return f"dcc_sb_puts(X->pr, {n});"
@@ -438,6 +447,25 @@ class FuncEmitter:
                 return f"dcc_sb_bool(X->pr, {n});"
             case _:
                 return f"dcc_sb_real(X->pr, {n});"
+
+    def dseq(self, s: ir.Let, a: list[str]) -> str:
+        """A new dynamic sequence (runtime/src/dseq.c); elements are compound literals of
+        dcc_real or dcc_int (bools become 0/1)."""
+        ncomp, int_kind = int(s.attr("ncomp")), s.attr("kind") == "int"
+        kind = "DCC_SEQ_INT" if int_kind else "DCC_SEQ_REAL"
+        ety = "dcc_int" if int_kind else "dcc_real"
+
+        def lit(vals: list[str]) -> str:
+            return f"(const {ety}[]){{{', '.join(f'({ety}){v}' for v in vals)}}}"
+        match s.op:
+            case "dseq_make":
+                return f"dcc_seq_make(X, {int(s.attr('n'))}, {ncomp}, {kind}, {lit(a)})"
+            case "dseq_append" | "dseq_push":
+                fn = "dcc_seq_append" if s.op == "dseq_append" else "dcc_seq_push"
+                return f"{fn}(X, {a[0]}, {lit(a[1:])}, {ncomp}, {kind})"
+            case "dseq_prepend":
+                return f"dcc_seq_prepend(X, {lit(a[1:])}, {a[0]}, {ncomp}, {kind})"
+        return f"dcc_seq_concat(X, {a[0]}, {a[1]}, {ncomp}, {kind})"
 
     def expr(self, s: ir.Let) -> str:
         a = [self.name(x) for x in s.args]
@@ -518,7 +546,11 @@ class FuncEmitter:
             case "strand_get":
                 return f"((const dcc_strand_t *)X->in)[{a[0]}].sv_{slot_field(str(s.attr('name')))}"
             case "dseq_len":
-                return f"(dcc_int){a[0]}->n"
+                return f"dcc_seq_length({a[0]})"
+            case "dseq_empty":
+                return "&dcc_seq_empty"
+            case "dseq_make" | "dseq_append" | "dseq_prepend" | "dseq_concat" | "dseq_push":
+                return self.dseq(s, a)
             case "dseq_get":
                 site = c_string(str(s.attr("site")))
                 fn = "dcc_seq_real" if s.dst.ty not in (INT, BOOL) else "dcc_seq_int"
@@ -743,7 +775,13 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "IMAGE_FREES": "\n".join(f"    dcc_{'image' if isinstance(ty, ImageTy) else 'seq'}_free(&G->in_{n});"
                                  for n, ty, _, _ in loads),
         "NOUTPUTS": str(len(outputs)),
-        "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}.nrrd"}},' for st in outputs),
+        # a dynamic-sequence output's path is the prefix of its -len/-data files
+        "OUTPUT_TABLE": "\n".join(f'        {{"{st.slot.name}", "{st.slot.name}'
+                                  f'{"" if is_dynseq(st.slot.ty) else ".nrrd"}", NULL}},' for st in outputs),
+        "UNWRITE": "\n".join(f"    if (nwritten > {i}) "
+                             + (f'dcc_seq_remove_output(outputs[{i}].path, "");' if is_dynseq(st.slot.ty)
+                                else f"dcc_remove_output(outputs[{i}].path);")
+                             for i, st in enumerate(outputs)),
         "NITERS": str(len(mod.iter_names)),
         "BSP": "1" if mod.info.get("bsp") else "0",
         "COLLECTION": "1" if collection else "0",
@@ -756,13 +794,31 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "GLOBAL_UPDATE": "dcc_global_cb" if has_global else "NULL",
         "GLOBAL_START": "dcc_global_start_cb" if has_start else "NULL",
         "PRINTS": "1" if _strands_print(mod) else "0",
+        **_seq_roots(mod),
         "INIT_CALL": _init_call(len(mod.iter_names)),
-        "WRITE_OUTPUTS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)
-                                   for i, st in enumerate(outputs)),
+        "OUTPUT_FUNCS": "\n".join(_write_output(i, st, len(mod.iter_names), collection)
+                                  for i, st in enumerate(outputs)),
+        "WRITE_CALLS": "\n".join(f"        case {i}: r = dcc_write_output_{i}(prog, S, sel, nout, ext, path, suffix); break;"
+                                 for i in range(len(outputs))),
+        "SNAPSHOT": "1" if mod.info.get("snapshot") else "0",
     }
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)
     return tpl
+
+
+def _seq_roots(mod: ir.Module) -> dict[str, str]:
+    """offsetof lists of the state variables and globals holding dynamic sequences."""
+    st = [f"offsetof(dcc_strand_t, sv_{_cname(i.slot.name)})" for i in mod.state if is_dynseq(i.slot.ty)]
+    gl = [f"offsetof(dcc_globals_t, gv_{_cname(g.name)})" for g in mod.globals if is_dynseq(g.ty)]
+    decls = []
+    if st:
+        decls.append(f"static const size_t dcc_seq_state[] = {{{', '.join(st)}}};")
+    if gl:
+        decls.append(f"static const size_t dcc_seq_globals[] = {{{', '.join(gl)}}};")
+    return {"SEQ_ROOTS": "\n".join(decls), "SEQ_STATE": "dcc_seq_state" if st else "NULL",
+            "NSEQ_STATE": str(len(st)), "SEQ_GLOBALS": "dcc_seq_globals" if gl else "NULL",
+            "NSEQ_GLOBALS": str(len(gl))}
 
 
 def _strands_print(mod: ir.Module) -> bool:
@@ -790,39 +846,76 @@ def _init_call(niters: int) -> str:
 
 
 def _write_output(i: int, st: ir.StateInfo, niters: int, collection: bool) -> str:
-    """One output NRRD: components first, then the grid axes (last iterator fastest)
-    or, for a collection, one list axis of the stable strands."""
+    """The C function writing output i: one NRRD, components first, then the grid axes
+    (last iterator fastest) or, for a collection, one list axis of the selected strands;
+    to `path`, or for a snapshot (suffix "-NNNN") to path + suffix + ".nrrd"."""
     ty = st.slot.ty
-    shape = shape_of(ty)
-    ncomp = math.prod(shape) if shape else 1
-    name = "sv_" + _cname(st.slot.name)
-    if isinstance(scalar_of(ty), BoolTy):       # int[3] and bool[2] outputs too
-        ctype_, nt = "uint8_t", "DCC_NRRD_UINT8"
-    elif isinstance(scalar_of(ty), IntTy):
-        ctype_, nt = "dcc_int", "DCC_NRRD_INT32_OR_64"
-    else:
-        ctype_, nt = "dcc_real", "DCC_NRRD_REAL"
-    kind = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix",
-            (3, 3): "3D-matrix"}.get(shape, "list" if shape else None)
-    src = f"S[sel[k]].{name}[c]" if shape else f"S[sel[k]].{name}"
-    comp_axes = f"sizes[na] = {ncomp}; kinds[na] = {c_string(kind)}; na++;" if shape else ""
+    head = (f"/* output '{st.slot.name}' */\n"
+            f"static int dcc_write_output_{i}(const char *prog, const dcc_strand_t *S, const uint32_t *sel, "
+            f"size_t nout, const int64_t *dcc_extent, const char *path, const char *suffix)\n{{\n"
+            f"    char err[1024];\n    int rc = 0;\n    (void)dcc_extent;\n")
     if collection:
         axes = 'sizes[na] = (int)nout; kinds[na] = "list"; na++;'
     else:
         axes = (f'for (int a = {niters} - 1; a >= 0; a--) {{ sizes[na] = (int)dcc_extent[a]; '
                 f'kinds[na] = "space"; na++; }}')
-    return f"""    {{
-        int sizes[8]; const char *kinds[8]; int na = 0;
-        {comp_axes}
-        {axes}
-        {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nout ? nout : 1));
-        if (!buf) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); rc = 1; goto unwrite; }}
-        for (size_t k = 0; k < nout; k++)
-            for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
-        if (dcc_nrrd_write(outputs[{i}].path, {nt}, na, sizes, kinds, buf, err, sizeof err) != 0) {{
-            fprintf(stderr, "%s: %s\\n", prog, err); rc = 1;
-        }}
-        free(buf);
-        if (rc) goto unwrite;
-        nwritten++;
-    }}"""
+    if is_dynseq(ty):
+        return head + _write_seq_output(st, axes) + "    return rc;\n}\n"
+    shape = shape_of(ty)
+    nt, ncomp, kind = _elem_nrrd(ty)
+    ctype_ = {"DCC_NRRD_UINT8": "uint8_t", "DCC_NRRD_INT32_OR_64": "dcc_int"}.get(nt, "dcc_real")
+    name = "sv_" + _cname(st.slot.name)
+    src = f"S[sel[k]].{name}[c]" if shape else f"S[sel[k]].{name}"
+    comp_axes = f"sizes[na] = {ncomp}; kinds[na] = {c_string(kind)}; na++;" if shape else ""
+    return head + f"""    int sizes[8]; const char *kinds[8]; int na = 0;
+    {comp_axes}
+    {axes}
+    char *fpath = suffix ? dcc_snapshot_name(path, suffix) : NULL;
+    {ctype_} *buf = malloc(sizeof({ctype_}) * (size_t){ncomp} * (nout ? nout : 1));
+    if (!buf || (suffix && !fpath)) {{
+        fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog);
+        free(buf); free(fpath);
+        return -1;
+    }}
+    for (size_t k = 0; k < nout; k++)
+        for (int c = 0; c < {ncomp}; c++) buf[k * {ncomp} + c] = ({ctype_})({src});
+    if (dcc_nrrd_write(fpath ? fpath : path, {nt}, na, sizes, kinds, buf, err, sizeof err) != 0) {{
+        fprintf(stderr, "%s: %s\\n", prog, err); rc = -1;
+    }}
+    free(buf);
+    free(fpath);
+    return rc;
+}}
+"""
+
+
+def _elem_nrrd(ty: object) -> tuple[str, int, str | None]:
+    """NRRD type, values per element and component-axis kind of an output's values."""
+    shape = shape_of(ty)
+    sc = scalar_of(ty)
+    nt = ("DCC_NRRD_UINT8" if isinstance(sc, BoolTy) else
+          "DCC_NRRD_INT32_OR_64" if isinstance(sc, IntTy) else "DCC_NRRD_REAL")
+    kind = {(2,): "2-vector", (3,): "3-vector", (4,): "4-vector", (2, 2): "2D-matrix",
+            (3, 3): "3D-matrix"}.get(shape, "list" if shape else None)
+    return nt, math.prod(shape) if shape else 1, kind
+
+
+def _write_seq_output(st: ir.StateInfo, axes: str) -> str:
+    """A dynamic-sequence output: <prefix>-len.nrrd ((offset, length) per strand) and
+    <prefix>-data.nrrd (the elements), skipped with a warning when all are empty."""
+    nt, ncomp, kind = _elem_nrrd(st.slot.ty.elem)
+    name = "sv_" + _cname(st.slot.name)
+    return f"""    int sizes[8]; const char *kinds[8]; int na = 0, skipped = 0;
+    {axes}
+    const dcc_seq **seqs = malloc(sizeof(*seqs) * (nout ? nout : 1));
+    if (!seqs) {{ fprintf(stderr, "%s: out of memory writing output '{st.slot.name}'\\n", prog); return -1; }}
+    for (size_t k = 0; k < nout; k++) seqs[k] = S[sel[k]].{name};
+    if (dcc_seq_write_output(path, suffix ? suffix : "", seqs, (uint32_t)nout, na, sizes, kinds, {ncomp},
+                             {c_string(kind) if kind else "NULL"}, {nt}, DCC_NRRD_INT32_OR_64, &skipped, err, sizeof err) != 0) {{
+        fprintf(stderr, "%s: %s\\n", prog, err); rc = -1;
+    }} else if (skipped) {{
+        fprintf(stderr, "%s: every sequence of the output '{st.slot.name}' is empty: "
+                        "%s-data%s.nrrd is not written\\n", prog, path, suffix ? suffix : "");
+    }}
+    free(seqs);
+"""
