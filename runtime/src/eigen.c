@@ -3,7 +3,34 @@
  * The original uses closed forms (quadratic formula, Cardano/trigonometric
  * cubic) with absolute thresholds, which lose accuracy near repeated roots
  * and collapse small matrices to a repeated root (reference-semantics 6).
- * dcc instead uses the cyclic Jacobi method (decisions.md 7):
+ * dcc uses a closed form where it is well conditioned and the cyclic Jacobi
+ * method where it is not (decisions.md 7).
+ *
+ * 3x3 with two or three nonzero off-diagonal entries (deflate3, finish3):
+ *   - B = (A - mean I), scaled by a power of two only when its largest entry
+ *     is outside [2^-100, 2^100]; its eigenvalues are p x, 6 p^2 = |B|_F^2,
+ *     x the roots of x^3 - 3x - 2r, r = det B / (2 p^3) (Smith 1961).  The
+ *     root farthest from the other two (the largest if r >= 0, else the
+ *     smallest) is at least sqrt(3) p from them, so it and its eigenvector
+ *     are well conditioned whatever the other two do, and it depends smoothly
+ *     on r (dx/dr <= 1/3): x = sign(r) X(|r|), X from a degree-7 fit and one
+ *     Newton step (no acos/cos), accurate to 3e-15;
+ *   - its eigenvector: the longest cross product of two rows of B - p x I
+ *     (length >= sqrt(3) p^2); with a vector y orthogonal to it (from its two
+ *     larger components) and z = x X y, Q = [x y z] normalized, and
+ *     T = Q^T B Q, whose entries (0,1), (0,2) are rounding (at most ~2^-49 of
+ *     the largest entry on a million random matrices);
+ *   - one Jacobi sweep on T in the order (1,2), (0,1), (0,2), rotating
+ *     (0,1), (0,2) only where above ACCEPT = 2^-46 of the largest entry: the
+ *     (1,2) rotation diagonalizes the 2x2 block exactly as Jacobi would, so
+ *     nearly repeated roots there cost nothing in accuracy;
+ *   - a posteriori test: an off-diagonal entry of T still above ACCEPT (never
+ *     seen on random matrices) sends T and Q on to cyclic Jacobi, below.
+ *   Eigenvalues T_ii + mean (Rayleigh quotients), vectors Q.  Leaving
+ *   entries below ACCEPT off moves the eigenvalues and residuals by at most
+ *   2^-45.5 of the largest entry, 1/300 of the double build's bound.
+ * Otherwise (2x2, diagonal, one nonzero off-diagonal pair, and the fallback)
+ * cyclic Jacobi:
  *   - thresholds are relative to the largest entry, and a matrix whose
  *     largest entry is outside [2^-400, 2^400] is rescaled by a power of two
  *     (exact) so that it lies in [1/2, 1): the rotations are scale
@@ -51,6 +78,7 @@
 
 #define MAX_SWEEPS 50
 #define NEGLIGIBLE 0x1p-53  /* off-diagonal entries left alone, relative to the largest */
+#define ACCEPT 0x1p-46     /* closed-form off-diagonal entries zeroed, relative to the largest */
 #define SMALL_ANGLE 0x1p-26 /* |h| / |d| below which tan phi = a_pq / d exactly */
 
 /* Applies the rotation that zeroes a[p][q] to a (n x n) and to columns of v. */
@@ -165,6 +193,121 @@ static inline void orient(int n, double *e)
       e[k] = -e[k];
 }
 
+/* The largest root x of x^3 - 3x - 2 rho = 0 for rho in [0, 1], x = 2 cos(acos(rho)/3)
+ * in [sqrt 3, 2]: a degree-7 fit (error 5.6e-8; Chebyshev, on [0, 1]) and one Newton
+ * step (the root is simple, f' = 3x^2 - 3 >= 6; error 2.9e-15). */
+static inline double extreme_root(double rho)
+{
+  double r2 = rho * rho, r4 = r2 * r2;
+  double x = ((1.7320508635388678 + 0.3333291150422969 * rho) +
+              (-0.0961466743288906 + 0.04875851804850336 * rho) * r2) +
+             ((-0.028543577120085775 + 0.015318279792939959 * rho) +
+              (-0.005862072860504234 + 0.0010955891225792943 * rho) * r2) * r4;
+  double x2 = x * x;
+  return x - (x * (x2 - 3.0) - 2.0 * rho) / (3.0 * x2 - 3.0);
+}
+
+static inline double dot3(const double x[3], const double y[3])
+{
+  return x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+}
+
+static inline void cross3(const double x[3], const double y[3], double z[3])
+{
+  z[0] = x[1] * y[2] - x[2] * y[1];
+  z[1] = x[2] * y[0] - x[0] * y[2];
+  z[2] = x[0] * y[1] - x[1] * y[0];
+}
+
+static inline void matvec3(const double b[3][3], const double x[3], double y[3])
+{
+  for (int i = 0; i < 3; i++)
+    y[i] = b[i][0] * x[0] + b[i][1] * x[1] + b[i][2] * x[2];
+}
+
+/* Closed form for the 3x3 a (at least two nonzero off-diagonal entries):
+ * writes t = Q^T B Q, B = (a - mean I) / unit, for an orthonormal Q (columns)
+ * whose first column is the eigenvector of the eigenvalue of B farthest from
+ * the others, so t is diagonal but for rounding and for t[1][2]. */
+static inline void deflate3(const double a[3][3], double t[3][3], double q[3][3], double *mean,
+                            double *unit)
+{
+  double m = (a[0][0] + a[1][1] + a[2][2]) * (1.0 / 3.0);
+  double b[3][3] = {{a[0][0] - m, a[0][1], a[0][2]}, {a[0][1], a[1][1] - m, a[1][2]},
+                    {a[0][2], a[1][2], a[2][2] - m}};
+  double s = 0.0;
+  for (int i = 0; i < 3; i++)
+    for (int j = i; j < 3; j++)
+      s = fabs(b[i][j]) > s ? fabs(b[i][j]) : s;
+  *unit = 1.0;
+  if (s < 0x1p-100 || s > 0x1p100) { /* the ninth powers below stay in range */
+    int e;
+    frexp(s, &e);
+    *unit = scale2(1.0, e);
+    for (int i = 0; i < 3; i++)
+      for (int j = 0; j < 3; j++)
+        b[i][j] = scale2(b[i][j], -e);
+  }
+  /* trace-free B: eigenvalues p x with x^3 - 3x - 2r = 0, 6 p^2 = |B|^2 */
+  double p2 = (b[0][0] * b[0][0] + b[1][1] * b[1][1] + b[2][2] * b[2][2] +
+               2.0 * (b[0][1] * b[0][1] + b[0][2] * b[0][2] + b[1][2] * b[1][2])) * (1.0 / 6.0);
+  double p = sqrt(p2);
+  double det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[1][2]) -
+               b[0][1] * (b[0][1] * b[2][2] - b[1][2] * b[0][2]) +
+               b[0][2] * (b[0][1] * b[1][2] - b[1][1] * b[0][2]);
+  double r = det / (2.0 * p2 * p2) * p, rho = fabs(r) < 1.0 ? fabs(r) : 1.0;
+  double mu = copysign(extreme_root(rho) * p, r);
+  /* its eigenvector: the largest cross product x of two rows of B - mu I;
+   * y, z = x y complete the frame: y from the two larger components of x */
+  double c[3][3] = {{b[0][0] - mu, b[0][1], b[0][2]}, {b[0][1], b[1][1] - mu, b[1][2]},
+                    {b[0][2], b[1][2], b[2][2] - mu}};
+  double x01[3], x02[3], x12[3];
+  cross3(c[0], c[1], x01);
+  cross3(c[0], c[2], x02);
+  cross3(c[1], c[2], x12);
+  double n01 = dot3(x01, x01), n02 = dot3(x02, x02), n12 = dot3(x12, x12);
+  double x[3], nx = n01 > n02 ? n01 : n02;
+  for (int i = 0; i < 3; i++)
+    x[i] = n01 > n02 ? x01[i] : x02[i];
+  for (int i = 0; i < 3; i++)
+    x[i] = n12 > nx ? x12[i] : x[i];
+  nx = n12 > nx ? n12 : nx;
+  int zbig = !(fabs(x[0]) > fabs(x[2]));
+  double y[3] = {zbig ? 0.0 : -x[1], zbig ? -x[2] : x[0], zbig ? x[1] : 0.0}, z[3];
+  double ny = zbig ? x[1] * x[1] + x[2] * x[2] : x[0] * x[0] + x[1] * x[1];
+  cross3(x, y, z);
+  /* the unit vectors are k x, l y, k l z (|z| = |x| |y|); t = Q^T B Q */
+  double k = 1.0 / sqrt(nx), l = 1.0 / sqrt(ny), kl = k * l;
+  double bx[3], by[3], bz[3];
+  matvec3(b, x, bx);
+  matvec3(b, y, by);
+  matvec3(b, z, bz);
+  t[0][0] = dot3(x, bx) * k * k;
+  t[1][1] = dot3(y, by) * l * l;
+  t[2][2] = dot3(z, bz) * kl * kl;
+  t[0][1] = t[1][0] = dot3(x, by) * kl;
+  t[0][2] = t[2][0] = dot3(x, bz) * k * kl;
+  t[1][2] = t[2][1] = dot3(y, bz) * l * kl;
+  for (int i = 0; i < 3; i++)
+    q[i][0] = x[i] * k, q[i][1] = y[i] * l, q[i][2] = z[i] * kl;
+  *mean = m;
+}
+
+/* Finishes the nearly diagonal t of deflate3 with one Jacobi sweep in the
+ * order (1,2), (0,1), (0,2), rotating only entries above `accept`; if an
+ * entry above `accept` is left, cyclic Jacobi to convergence. */
+static inline void finish3(double t[3][3], double q[3][3], double accept, double negligible)
+{
+  if (fabs(t[1][2]) > negligible)
+    rotate(3, t, q, 1, 2);
+  if (fabs(t[0][1]) > accept)
+    rotate(3, t, q, 0, 1);
+  if (fabs(t[0][2]) > accept)
+    rotate(3, t, q, 0, 2);
+  if (fabs(t[0][1]) > accept || fabs(t[0][2]) > accept || fabs(t[1][2]) > accept)
+    jacobi(3, t, q, negligible);
+}
+
 /* Eigen-decomposition shared by the 2x2 and 3x3 entry points. */
 static inline void eigen(int n, const dcc_real *m, dcc_real *evals, dcc_real *vecs)
 {
@@ -179,9 +322,18 @@ static inline void eigen(int n, const dcc_real *m, dcc_real *evals, dcc_real *ve
         vecs[i] = (dcc_real)NAN;
     return;
   }
-  int rotations = jacobi(n, a, vecs ? v : NULL, negligible);
-  for (int i = 0; i < n; i++) /* a diagonal matrix: its own eigenvalues, exactly */
-    d[i] = rotations ? scale2(a[i][i], ex) : (double)m[n * i + i];
+  int zeros = (a[0][1] == 0.0) + (n == 3 && a[0][2] == 0.0) + (n == 3 && a[1][2] == 0.0);
+  if (n == 3 && zeros < 2) {
+    double t[3][3], mean, unit;
+    deflate3(a, t, v, &mean, &unit);
+    finish3(t, v, ACCEPT / NEGLIGIBLE * negligible / unit, negligible / unit);
+    for (int i = 0; i < n; i++)
+      d[i] = scale2(t[i][i] * unit + mean, ex);
+  } else {
+    int rotations = jacobi(n, a, vecs ? v : NULL, negligible);
+    for (int i = 0; i < n; i++) /* a diagonal matrix: its own eigenvalues, exactly */
+      d[i] = rotations ? scale2(a[i][i], ex) : (double)m[n * i + i];
+  }
   int order[3];
   sort_desc(n, d, order);
   for (int i = 0; i < n; i++)
