@@ -168,29 +168,32 @@ static inline int load(int n, const dcc_real *m, double a[3][3], int *e, double 
   return 1;
 }
 
-/* Order of the eigenvalues d[0..n), descending (stable). */
+/* Order of the eigenvalues d[0..n), descending (stable): bubble sort with
+ * strict comparisons, as selects (no data-dependent branch). */
 static inline void sort_desc(int n, const double *d, int *order)
 {
+  double x[3] = {d[0], d[1], n == 3 ? d[2] : 0.0};
   for (int i = 0; i < n; i++)
     order[i] = i;
-  for (int i = 1; i < n; i++)
-    for (int k = i; k > 0 && d[order[k]] > d[order[k - 1]]; k--) {
-      int tmp = order[k];
-      order[k] = order[k - 1];
-      order[k - 1] = tmp;
+  for (int pass = 0; pass < n - 1; pass++)
+    for (int i = 0; i + 1 < n - pass; i++) {
+      int swap = x[i + 1] > x[i];
+      double lo = swap ? x[i] : x[i + 1], hi = swap ? x[i + 1] : x[i];
+      int olo = swap ? order[i] : order[i + 1], ohi = swap ? order[i + 1] : order[i];
+      x[i] = hi, x[i + 1] = lo, order[i] = ohi, order[i + 1] = olo;
     }
 }
 
-/* Flips the n-vector so its largest-magnitude component is positive. */
+/* Flips the n-vector so its largest-magnitude component (the first of
+ * equals) is positive, by selects. */
 static inline void orient(int n, double *e)
 {
-  int big = 0;
+  double big = e[0];
   for (int k = 1; k < n; k++)
-    if (fabs(e[k]) > fabs(e[big]))
-      big = k;
-  if (e[big] < 0)
-    for (int k = 0; k < n; k++)
-      e[k] = -e[k];
+    big = fabs(e[k]) > fabs(big) ? e[k] : big;
+  double sign = big < 0 ? -1.0 : 1.0;
+  for (int k = 0; k < n; k++)
+    e[k] *= sign;
 }
 
 /* The largest root x of x^3 - 3x - 2 rho = 0 for rho in [0, 1], x = 2 cos(acos(rho)/3)
