@@ -11,13 +11,23 @@ use the flags of generated programs (dcc.codegen_c.build.flags: -O3,
 --rounds passes of the thread CPU time per call.
 
     python3 bench/bench_eigen.py [--old REV] [--rounds 15]
+    python3 bench/bench_eigen.py --render [--res 256] [--runs 5] [--old REV]
 
-REV defaults to 6a0ab86, the last commit with the Jacobi-only solver.
+REV defaults to 6a0ab86, the last commit with the Jacobi-only solver.  --render
+times the Sec. 4.1 ridge renderers (programs/paper/sec41_ridge_{line,surface}) end to
+end instead, Fig. 2 settings (-camEye 4 6 6 -camDepth 3 -camFOV 12 -rayStep 0.005
+-thick 0.03 -v0 0.3) at --res², one worker thread: executables from this checkout
+and from its HEAD with REV's runtime/src/eigen.c (from `git archive`), runs alternating, median
+user CPU time of --runs runs each (resource.getrusage of the children), and the
+largest difference between their images.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -56,13 +66,63 @@ def mobius_hessians(tmp: Path) -> np.ndarray:
     return h[np.abs(h).sum(axis=(1, 2)) > 0]
 
 
+FIG2 = ["-camEye", "4", "6", "6", "-camDepth", "3", "-camFOV", "12", "-rayStep", "0.005", "-thick", "0.03",
+        "-v0", "0.3"]
+RENDERERS = ("sec41_ridge_line", "sec41_ridge_surface")
+
+
+def user_time(cmd: list[str]) -> float:
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+    subprocess.run(cmd, check=True, capture_output=True)
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - before
+
+
+def render(tmp: Path, rev: str, res: int, runs: int) -> None:
+    import nrrd
+
+    old_tree = tmp / "old"  # this checkout's HEAD with REV's eigen.c: only the solver differs
+    old_tree.mkdir()
+    archive = subprocess.run(["git", "archive", "HEAD"], check=True, capture_output=True, cwd=ROOT).stdout
+    subprocess.run(["tar", "-x", "-C", str(old_tree)], input=archive, check=True)
+    (old_tree / "runtime/src/eigen.c").write_text(subprocess.run(
+        ["git", "show", f"{rev}:runtime/src/eigen.c"], check=True, capture_output=True, text=True,
+        cwd=ROOT).stdout)
+    vol = tmp / "mobius.nrrd"
+    subprocess.run([sys.executable, "-m", "dcc.data", "mobius", "-o", str(vol)], check=True, cwd=ROOT)
+    for name in RENDERERS:
+        exes = {}
+        for variant, tree in (("old", old_tree), ("new", ROOT)):
+            exes[variant] = tmp / f"{name}_{variant}"
+            env = dict(os.environ, PYTHONPATH=str(tree))
+            subprocess.run([sys.executable, "-m", "dcc", f"programs/paper/{name}.diderot", "-o",
+                            str(exes[variant])], check=True, cwd=tree, env=env)
+        times: dict[str, list[float]] = {"old": [], "new": []}
+        for k in range(runs):
+            for variant in (("old", "new") if k % 2 == 0 else ("new", "old")):
+                out = tmp / f"{name}_{variant}.nrrd"
+                cmd = [str(exes[variant]), *FIG2, "-imgRes", str(res), "-vol", str(vol), "-n", "1", "-o", str(out)]
+                times[variant].append(user_time(cmd))
+        a, _ = nrrd.read(str(tmp / f"{name}_old.nrrd"))
+        b, _ = nrrd.read(str(tmp / f"{name}_new.nrrd"))
+        old_t, new_t = statistics.median(times["old"]), statistics.median(times["new"])
+        print(f"{name} {res}²: old {old_t:.2f} s, new {new_t:.2f} s (new/old {new_t / old_t:.2f}); "
+              f"image max |difference| {abs(a.astype(float) - b.astype(float)).max():.3g}, "
+              f"{int((a != b).any(axis=0).sum())} of {a[0].size} pixels differ")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--old", default="6a0ab86", help="commit of the solver to compare with")
     ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--render", action="store_true", help="time the Sec. 4.1 ridge renderers instead")
+    ap.add_argument("--res", type=int, default=256)
+    ap.add_argument("--runs", type=int, default=5)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
+        if args.render:
+            render(tmp, args.old, args.res, args.runs)
+            return
         old = tmp / "eigen_old.c"
         old.write_text(subprocess.run(["git", "show", f"{args.old}:runtime/src/eigen.c"], check=True,
                                       capture_output=True, text=True, cwd=ROOT).stdout)
