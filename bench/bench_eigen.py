@@ -38,7 +38,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dcc.codegen_c.build import LIBS, cc, flags  # noqa: E402
+from dcc.codegen_c.build import LIBS, cc, flags
 
 RENAMES = [f"-Ddcc_{f}=old_dcc_{f}" for f in ("evals2", "evecs2", "evals3", "evecs3")]
 

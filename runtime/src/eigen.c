@@ -20,17 +20,22 @@
  *     larger components) and z = x X y, Q = [x y z] normalized, and
  *     T = Q^T B Q, whose entries (0,1), (0,2) are rounding (at most ~2^-49 of
  *     the largest entry on a million random matrices);
- *   - one Jacobi sweep on T in the order (1,2), (0,1), (0,2), rotating
- *     (0,1), (0,2) only where above ACCEPT = 2^-46 of the largest entry: the
- *     (1,2) rotation diagonalizes the 2x2 block exactly as Jacobi would, so
- *     nearly repeated roots there cost nothing in accuracy;
- *   - a posteriori test: an off-diagonal entry of T still above ACCEPT (never
+ *   - one Jacobi sweep on T in the order (1,2), (0,1), (0,2): (1,2) where
+ *     above Jacobi's threshold (below), which diagonalizes the 2x2 block as
+ *     Jacobi would, so the other two roots may coincide at no loss of
+ *     accuracy; (0,1), (0,2) only where above ACCEPT = 2^-46 of the largest
+ *     entry;
+ *   - a posteriori test: an off-diagonal entry of T still above ACCEPT (not
  *     seen on random matrices) sends T and Q on to cyclic Jacobi, below.
- *   Eigenvalues T_ii + mean (Rayleigh quotients), vectors Q.  Leaving
- *   entries below ACCEPT off moves the eigenvalues and residuals by at most
- *   2^-45.5 of the largest entry, 1/300 of the double build's bound.
- * Otherwise (2x2, diagonal, one nonzero off-diagonal pair, and the fallback)
- * cyclic Jacobi:
+ *   Eigenvalues T_ii + mean (Rayleigh quotients), vectors Q.  Leaving the
+ *   entries below ACCEPT off moves eigenvalues and residuals by at most
+ *   2^-45.5 (2e-14) of the largest entry, in practice 2^-49 (the double
+ *   build's bound is 1e-13 |M|).  About 2.2x faster than Jacobi from scratch
+ *   (its sqrt-sqrt-div chain per rotation, 9 rotations; bench/bench_eigen.py).
+ *   The closed form in float (for float builds) leaves entries of ~1e-7 |M|,
+ *   so it would need the fallback or extra rotations: measured slower.
+ * Otherwise (2x2, diagonal, one nonzero off-diagonal pair: results as
+ * before, exact where they were; and the fallback) cyclic Jacobi:
  *   - thresholds are relative to the largest entry, and a matrix whose
  *     largest entry is outside [2^-400, 2^400] is rescaled by a power of two
  *     (exact) so that it lies in [1/2, 1): the rotations are scale
@@ -301,6 +306,11 @@ static inline void deflate3(const double a[3][3], double t[3][3], double q[3][3]
  * entry above `accept` is left, cyclic Jacobi to convergence. */
 static inline void finish3(double t[3][3], double q[3][3], double accept, double negligible)
 {
+#ifdef DCC_EIGEN_FORCE_FALLBACK /* the tests' build of the fallback alone */
+  jacobi(3, t, q, negligible);
+  (void)accept;
+  return;
+#endif
   if (fabs(t[1][2]) > negligible)
     rotate(3, t, q, 1, 2);
   if (fabs(t[0][1]) > accept)

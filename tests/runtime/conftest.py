@@ -26,7 +26,14 @@ PROGRAMS = sorted(p.stem for p in (RUNTIME / "tests").glob("*.c"))
 PRECISIONS = ("float", "double")
 # Extra configurations: name -> defines, and the programs built in them.
 DEFINES = {"float": [], "double": ["-DDCC_DOUBLE"], "long": ["-DDCC_LONG_INT"]}
-EXTRA_BUILDS = [("args_tool", "long"), ("test_seq", "long")]
+# Configurations that differ from a base one in a few runtime sources only:
+# name -> (base configuration, extra defines, the sources compiled with them).
+# "fallback-*": eigen.c sends every 3x3 matrix of its closed form on to Jacobi.
+VARIANTS = {
+    f"fallback-{prec}": (prec, ["-DDCC_EIGEN_FORCE_FALLBACK"], ["eigen.c"]) for prec in ("float", "double")
+}
+EXTRA_BUILDS = [("args_tool", "long"), ("test_seq", "long"),
+                ("test_eigen", "fallback-float"), ("test_eigen", "fallback-double")]
 CFLAGS = [
     "-O3",
     "-std=c11",
@@ -42,7 +49,17 @@ ONESHOT_PROGRAM = "test_print"
 
 
 def defines(config: str) -> list[str]:
+    if config in VARIANTS:
+        base, extra, _ = VARIANTS[config]
+        return DEFINES[base] + extra
     return DEFINES[config]
+
+
+def objects_config(src: Path, config: str) -> str:
+    """The configuration whose object of `src` a program of `config` links."""
+    if config in VARIANTS and src.name not in VARIANTS[config][2]:
+        return VARIANTS[config][0]
+    return config
 
 
 def oneshot_command(source: Path, exe: Path, precision: str) -> list[str]:
@@ -83,7 +100,8 @@ class Builds:
             objects = {
                 (src, prec): pool.submit(self._object, out, src, prec)
                 for src in SOURCES
-                for prec in DEFINES
+                for prec in [*DEFINES, *VARIANTS]
+                if objects_config(src, prec) == prec
             }
             oneshot = {
                 prec: pool.submit(self._oneshot, out, prec) for prec in PRECISIONS
@@ -110,15 +128,12 @@ class Builds:
         return _gcc(cmd[1:], exe)
 
     def _program(self, out: Path, name: str, precision: str) -> Build:
-        failed = [
-            b
-            for (src, prec), b in self._objects.items()
-            if prec == precision and not b.ok
-        ]
+        mine = [self._objects[(src, objects_config(src, precision))] for src in SOURCES]
+        failed = [b for b in mine if not b.ok]
         if failed:
             return Build(out / name, False, "".join(b.log for b in failed))
         exe = out / f"{name}-{precision}"
-        objs = [str(self._objects[(src, precision)].exe) for src in SOURCES]
+        objs = [str(b.exe) for b in mine]
         return _gcc(
             [
                 *CFLAGS,

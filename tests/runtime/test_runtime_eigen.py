@@ -62,13 +62,14 @@ def real_max(precision):
 # ---- running the C driver ----
 
 
-def run_eigen(builds, run, precision, matrices):
-    """[(evals, vecs, evals_only, raw evals, raw evals_only)] per matrix."""
+def run_eigen(builds, run, precision, matrices, config=None):
+    """[(evals, vecs, evals_only, raw evals, raw evals_only)] per matrix, from
+    the build of `config` (default: `precision`'s)."""
     text = "".join(
         f"{len(m)} " + " ".join(f"{x:.17g}" for x in np.ravel(m)) + "\n"
         for m in matrices
     )
-    proc = run(builds.exe("test_eigen", precision), "stdin", input=text)
+    proc = run(builds.exe("test_eigen", config or precision), "stdin", input=text)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert len(lines) == len(matrices)
@@ -469,6 +470,22 @@ def test_eigensystems(builds, run, precision, n, category):
     matrices = [m for _, m in cases]
     results = run_eigen(builds, run, precision, matrices)
     report(category, precision, n, check_eigensystems(precision, matrices, results, labels))
+
+
+@pytest.mark.parametrize("category", list(CATEGORIES))
+def test_eigensystems_fallback(builds, run, precision, category):
+    """The fallback alone (runtime/src/eigen.c: cyclic Jacobi on the closed
+    form's T = Q^T B Q, which no test matrix needs) meets the same bounds."""
+    seed = sorted(CATEGORIES).index(category) * 100 + 30 + PRECISIONS.index(precision)
+    cases = CATEGORIES[category](np.random.default_rng(seed), 3, precision)
+    matrices = [m for _, m in cases]
+    results = run_eigen(builds, run, precision, matrices, config=f"fallback-{precision}")
+    check_eigensystems(precision, matrices, results, [label for label, _ in cases])
+
+
+def test_fallback_self_check(builds, run, precision):
+    proc = run(builds.exe("test_eigen", f"fallback-{precision}"))
+    assert proc.returncode == 0 and "test_eigen: ok" in proc.stdout, proc.stdout + proc.stderr
 
 
 def entries(precision):
