@@ -83,7 +83,7 @@
 
 #define MAX_SWEEPS 50
 #define NEGLIGIBLE 0x1p-53  /* off-diagonal entries left alone, relative to the largest */
-#define ACCEPT 0x1p-46     /* closed-form off-diagonal entries zeroed, relative to the largest */
+#define ACCEPT 0x1p-46     /* closed-form off-diagonal entries accepted, relative to the largest */
 #define SMALL_ANGLE 0x1p-26 /* |h| / |d| below which tan phi = a_pq / d exactly */
 
 /* Applies the rotation that zeroes a[p][q] to a (n x n) and to columns of v. */
