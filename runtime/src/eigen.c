@@ -100,15 +100,19 @@ static inline void rotate(int n, double a[3][3], double v[3][3], int p, int q)
   a[p][p] -= t * apq;
   a[q][q] += t * apq;
   a[p][q] = a[q][p] = 0.0;
+  /* c x - s y written as c x + (-s) y (the same value): GCC 12 fuses a
+   * vectorized subtract/add pair of products into vfmaddsub even under
+   * -ffp-contract=off, which would make -march=native results differ */
+  double ns = -s;
   for (int r = 0; r < n; r++) {
     if (r != p && r != q) {
       double arp = a[r][p], arq = a[r][q];
-      a[r][p] = a[p][r] = c * arp - s * arq;
+      a[r][p] = a[p][r] = c * arp + ns * arq;
       a[r][q] = a[q][r] = s * arp + c * arq;
     }
     if (v) {
       double vrp = v[r][p], vrq = v[r][q];
-      v[r][p] = c * vrp - s * vrq;
+      v[r][p] = c * vrp + ns * vrq;
       v[r][q] = s * vrp + c * vrq;
     }
   }

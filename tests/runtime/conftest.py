@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from dcc.codegen_c.build import cc, host_target
+
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "runtime"
 SOURCES = sorted((RUNTIME / "src").glob("*.c"))
@@ -28,12 +30,16 @@ PRECISIONS = ("float", "double")
 DEFINES = {"float": [], "double": ["-DDCC_DOUBLE"], "long": ["-DDCC_LONG_INT"]}
 # Configurations that differ from a base one in a few runtime sources only:
 # name -> (base configuration, extra defines, the sources compiled with them).
-# "fallback-*": eigen.c sends every 3x3 matrix of its closed form on to Jacobi.
+# "fallback-*": eigen.c sends every 3x3 matrix of its closed form on to Jacobi;
+# "native-*": eigen.c for the host CPU, as generated programs build it by default
+# (dcc.codegen_c.build.flags), whose results must not differ.
 VARIANTS = {
-    f"fallback-{prec}": (prec, ["-DDCC_EIGEN_FORCE_FALLBACK"], ["eigen.c"]) for prec in ("float", "double")
+    **{f"fallback-{prec}": (prec, ["-DDCC_EIGEN_FORCE_FALLBACK"], ["eigen.c"]) for prec in PRECISIONS},
+    **{f"native-{prec}": (prec, [*host_target(cc())[0], "-ffp-contract=off", "-fno-math-errno"], ["eigen.c"])
+       for prec in PRECISIONS},
 }
 EXTRA_BUILDS = [("args_tool", "long"), ("test_seq", "long"),
-                ("test_eigen", "fallback-float"), ("test_eigen", "fallback-double")]
+                *(("test_eigen", f"{v}-{prec}") for v in ("fallback", "native") for prec in PRECISIONS)]
 CFLAGS = [
     "-O3",
     "-std=c11",

@@ -488,6 +488,19 @@ def test_fallback_self_check(builds, run, precision):
     assert proc.returncode == 0 and "test_eigen: ok" in proc.stdout, proc.stdout + proc.stderr
 
 
+def test_native_build_gives_the_same_bits(builds, run, precision):
+    """eigen.c built for the host CPU (-march=native, generated programs' default)
+    gives the bits of the portable build on every category's matrices (GCC 12 fused
+    a vectorized c x - s y, s x + c y into vfmaddsub despite -ffp-contract=off)."""
+    matrices = [m for n in (2, 3) for k, f in enumerate(CATEGORIES.values())
+                for _, m in f(np.random.default_rng(k), n, precision)]
+    portable = run_eigen(builds, run, precision, matrices)
+    native = run_eigen(builds, run, precision, matrices, config=f"native-{precision}")
+    differ = [k for k, (a, b) in enumerate(zip(portable, native))
+              if (a[3], a[1].tobytes(), a[4]) != (b[3], b[1].tobytes(), b[4])]
+    assert not differ, f"{len(differ)} of {len(matrices)} differ, first {matrices[differ[0]].tolist()}"
+
+
 def entries(precision):
     """Every finite dcc_real up to max/4 (so no eigenvalue can overflow)."""
     width = 32 if precision == "float" else 64
