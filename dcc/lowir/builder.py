@@ -5,7 +5,8 @@ Every pure scalar operation is looked up in a scoped table keyed by
 body, or in a body that encloses it, is computed once.  Two-argument
 commutative operations are keyed with sorted arguments (exact in IEEE
 arithmetic).  Algebraic identities that EIN produces structurally are folded:
-x·1 = x, x + 0 = x, x·0 = 0 (EIN zeros come from δ and ε), −(−x) = x; integer
+x·1 = x, x + 0 = x, x·0 = 0 (EIN zeros come from δ and ε), −(−x) = x, min(x, x) = x,
+x < x = false, (c ? x : x) = x (C compilers warn on self-comparisons); integer
 operations on constants are folded exactly.  Real arithmetic on constants is
 not folded, so float results match what C computes at run time.  Reals are
 dcc_real (REAL) or, in the formulas dcc.lowir.wide picks, double (WREAL); an
@@ -121,6 +122,12 @@ class LowBuilder:
                 return self.const(BOOL, True)
             case ("ilt" | "igt" | "ine"), (a, b) if a == b and a.ty == INT:
                 return self.const(BOOL, False)
+            case ("rmin" | "rmax" | "imin" | "imax"), (a, b) if a == b:
+                return a                      # min(x, x) = x, NaN too (no self-comparison in C)
+            case ("rlt" | "rgt"), (a, b) if a == b:
+                return self.const(BOOL, False)   # x < x is false, NaN too
+            case "select", (_, a, b) if a == b:
+                return a
             case "int2real", (a,) if a in c:
                 return self.real(float(c[a]))
             case "w2r", (a,) if type(c.get(a)) is float:
