@@ -88,8 +88,9 @@ def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool, seen: set
                         raise InternalError(f"imported t{x.id} is not defined before its If")
                 _check_body(t, defined | set(im), in_method, seen)
                 _check_body(o, defined | set(im), in_method, seen)
-                then_defs = _defs(t) | defined
-                other_defs = _defs(o) | defined
+                # a branch may pass on a value it imported (computed on every path into it)
+                then_defs = _defs(t) | defined | set(im)
+                other_defs = _defs(o) | defined | set(im)
                 for p in phis:
                     if p.then not in then_defs or p.other not in other_defs:
                         raise InternalError(f"phi t{p.dst.id} has an operand from outside its branch")
