@@ -139,6 +139,8 @@ def _check_stage(s: ir.Stmt, phase: str) -> None:
             raise InternalError(f"op '{s.op}' is not a LowIR op")
         if s.op in REAL_ARITH and any(a.ty in (REAL, WREAL) and a.ty != s.dst.ty for a in s.args):
             raise InternalError(f"t{s.dst.id} = {s.op} mixes real types {[str(a.ty) for a in s.args]} -> {s.dst.ty}")
+        if s.op in ("vmul", "vadd") and any(a.ty != s.dst.ty for a in s.args):
+            raise InternalError(f"t{s.dst.id} = {s.op} mixes vector types {[str(a.ty) for a in s.args]} -> {s.dst.ty}")
         if s.op in CONVERT and (s.args[0].ty, s.dst.ty) != CONVERT[s.op]:
             raise InternalError(f"t{s.dst.id} = {s.op} of a {s.args[0].ty} to a {s.dst.ty}")
         return

@@ -80,7 +80,7 @@ class LowBuilder:
         if folded is not None:
             return folded
         key_args = tuple(sorted(args, key=lambda t: t.id)) if op in COMMUTATIVE and len(args) == 2 else args
-        key = (op, key_args, attrs)
+        key = (op, key_args, attrs, ty)   # the type too: vconst has no arguments (vec/wvec)
         for m in self.table.maps:
             hit = m.get(key)
             if hit is not None:
