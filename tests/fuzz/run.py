@@ -118,10 +118,11 @@ def _close(got, want, tol: float) -> bool:
     return bool(np.array_equal(nan, np.isnan(got)) and np.all(np.abs(got[~nan] - want[~nan]) <= tol))
 
 
-def check_program(prog: Program, work: Path, seed: int = 0) -> Report:
+def check_program(prog: Program, work: Path, seed: int = 0, text: str | None = None) -> Report:
+    """`text`: compile this instead of the program's own text (to test the harness)."""
     rep = Report()
     work.mkdir(parents=True, exist_ok=True)
-    (work / "prog.diderot").write_text(program_text(prog))
+    (work / "prog.diderot").write_text(program_text(prog) if text is None else text)
     images, positions = write_inputs(prog, work, seed)
     want, dropped = expected(prog, images, positions)
     if dropped and _dies(prog.update):   # which strands a fragile one would leave is unknown

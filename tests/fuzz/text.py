@@ -56,8 +56,9 @@ def expr(n: Node | str | float, v2: bool = False) -> str:
             return f"(-{e(a[0])})"
         case "not":
             return f"(!{e(a[0])})"
-        case "norm" | "iabs":
-            return f"|{e(a[0])}|"
+        case "norm" | "iabs":       # |(|x|)|: `||` is the or-operator token
+            x = e(a[0])
+            return f"|({x})|" if x.startswith("|") or x.endswith("|") else f"|{x}|"
         case "cond":
             return f"({e(a[1])} if {e(a[0])} else {e(a[2])})"
         case "int2real":

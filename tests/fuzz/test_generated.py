@@ -1,0 +1,56 @@
+"""A fixed slice of the program generator's campaign (tests/fuzz/campaign.py):
+generated programs built in float and double with --check-ir, every output against
+the numpy oracle, and a check that the harness sees a miscompile."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tests.fuzz.gen import DrawChooser, Generator, generate
+from tests.fuzz.run import check_program
+from tests.fuzz.text import program_text
+
+SEEDS = range(30)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_generated_program_matches_oracle(tmp_path: Path, seed: int):
+    rep = check_program(generate(seed), tmp_path, seed)
+    assert not rep.findings, "\n".join(rep.findings[:5])
+
+
+def test_slice_compares_values():
+    """The fixed slice is not vacuous: its programs have outputs, strands and fields."""
+    progs = [generate(s) for s in SEEDS]
+    assert {p.dim for p in progs} == {1, 2, 3} and any(not p.grid for p in progs)
+    assert sum(len(p.fields) for p in progs) > 60
+    assert any(p.version2 for p in progs) and any(p.stabilize for p in progs)
+
+
+def test_harness_reports_a_miscompile(tmp_path: Path):
+    """Compiling a program whose text differs from the oracle's (one '+' made '-' in an
+    output) is reported: the oracle's comparison can fail."""
+    for seed in range(40):
+        prog = generate(seed)
+        text = program_text(prog)
+        lines = text.split("\n")
+        hits = [i for i, ln in enumerate(lines) if ln.strip().startswith("o") and " + F" in ln]
+        if hits:
+            lines[hits[0]] = lines[hits[0]].replace(" + F", " - F", 1)
+            rep = check_program(prog, tmp_path / str(seed), seed, text="\n".join(lines))
+            assert rep.findings and "want" in rep.findings[0]
+            return
+    pytest.fail("no program with a field sum in an output")
+
+
+@settings(max_examples=4, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(st.data())
+def test_hypothesis_programs_match_oracle(tmp_path_factory, data):
+    prog = Generator(DrawChooser(data.draw), max_exprs=6).program()
+    rep = check_program(prog, tmp_path_factory.mktemp("hyp"), 0)
+    assert not rep.findings, "\n".join(rep.findings[:5])
