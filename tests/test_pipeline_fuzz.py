@@ -54,3 +54,27 @@ def test_mutations_give_diagnostics_not_crashes(tmp_path_factory, text):
         compile_program(Options(source=str(path), emit_c=str(path.with_suffix(".c")), check_ir=True))
     except CompileError:
         pass
+
+
+def test_mutation_campaign_slice(tmp_path):
+    """A fixed slice of `python -m tests.fuzz.campaign mutate`: 2000 mutants of every
+    program in programs/paper, paper2 and v2 through the front end in process, every
+    25th that type-checks through gcc; no internal error, traceback, C warning or
+    malformed diagnostic."""
+    import random
+
+    from tests.fuzz.mutate import check_mutant, mutant
+    rng = random.Random(2026)
+    findings, outcomes, typed = [], {}, 0
+    for k in range(2000):
+        name, text = mutant(rng)
+        outcome, finding = check_mutant(text, tmp_path / "m.diderot", build=False)
+        if outcome == "checked":
+            typed += 1
+            if typed % 25 == 0:
+                outcome, finding = check_mutant(text, tmp_path / "m.diderot", build=True)
+        outcomes[outcome] = outcomes.get(outcome, 0) + 1
+        if finding:
+            findings.append(f"mutant {k} of {name}: {finding}\n{text}")
+    assert not findings, findings[0]
+    assert outcomes.get("rejected", 0) > 1000 and outcomes.get("built", 0) >= 3, outcomes
