@@ -52,7 +52,7 @@ def generate(n: int, seed: int, save: Path | None, max_exprs: int, quiet: bool =
             prog = gen(s, max_exprs)
             work = Path(td) / f"p{s}"
             try:
-                rep = check_program(prog, work, s)
+                rep = check_program(prog, work, s, determinism=k % 5 == 0)
                 msgs = rep.findings
                 totals.update(compared=rep.compared, fragile=rep.fragile, strands=rep.strands)
             except Exception:  # noqa: BLE001 - an oracle or harness failure is reported too

@@ -225,13 +225,12 @@ class Generator:
         for _ in range(20):
             f = c.pick(self.fields)
             _, k, sh, order = f.node.ty
-            g = self._fields(lambda t: t[2] == sh)
+            g = self._fields(lambda t, sh=sh: t[2] == sh)
             g = c.pick(g) if g else f
             op = c.pick(["add", "sub", "neg", "scale", "div", "mul", "lift", "inner", "outer", "cross",
                          "grad", "diff_outer", "divergence", "curl", "norm", "normalize", "trace",
                          "det", "transpose", "fn1"])
             gk, go = min(k, g.node.ty[1]), min(order, g.node.ty[3])
-            ty = None
             if op in ("add", "sub"):
                 node = Node(op, (f.name, g.name), ("f", gk, sh, go))
             elif op == "neg":
@@ -247,7 +246,7 @@ class Generator:
                 s = c.pick(s)
                 node = Node("scale", (s.name, f.name), ("f", min(k, s.node.ty[1]), sh, min(order, s.node.ty[3])))
             elif op == "inner" and sh:
-                h = self._fields(lambda t: t[2] and t[2][0] == sh[-1] and len(t[2]) + len(sh) <= 3)
+                h = self._fields(lambda t, sh=sh: t[2] and t[2][0] == sh[-1] and len(t[2]) + len(sh) <= 3)
                 if not h:
                     continue
                 h = c.pick(h)
@@ -309,7 +308,6 @@ class Generator:
     def leaf(self, ty: tuple) -> Node:
         c = self.c
         opts = [v for v, t in self.vars if t == ty]
-        probes = [f for f in self.fields if f.node.ty[2] == ty[1:2][0:1] and ty[0] == "t"] if ty[0] == "t" else []
         probes = [f for f in self.fields if ty[0] == "t" and f.node.ty[2] == ty[1]]
         r = c.int(0, 9)
         if probes and r < 5:

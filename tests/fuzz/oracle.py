@@ -48,7 +48,7 @@ def _lin(spec: str, J: list, *consts) -> list:
 
 def _bil(sa: str, sb: str, so: str, A: list, B: list) -> list:
     """Product rule for the bilinear product einsum(sa, sb -> so)."""
-    e = lambda s, a, b: np.einsum(s, a, b)  # noqa: E731
+    e = lambda s, a, b: np.einsum(s, a, b)
     out = [e(f"{sa},{sb}->{so}", A[0], B[0]), None, None]
     if A[1] is not None and B[1] is not None:
         out[1] = e(f"{sa}x,{sb}->{so}x", A[1], B[0]) + e(f"{sa},{sb}x->{so}x", A[0], B[1])
@@ -109,7 +109,7 @@ class Oracle:
 
     def _jet(self, n: Node, x: np.ndarray) -> list:
         d, a = self.p.dim, n.args
-        J = lambda i: self.jet(a[i], x)  # noqa: E731
+        J = lambda i: self.jet(a[i], x)
         p = len(n.ty[2])
         match n.op:
             case "conv":
@@ -168,7 +168,7 @@ class Oracle:
                 return _lin("ij...->ji...", J(0))
             case "det":
                 F = J(0)
-                m = lambda i, j: _comp(F, (i, j))  # noqa: E731
+                m = lambda i, j: _comp(F, (i, j))
                 if d == 2:
                     return [None if u is None or v is None else u - v
                             for u, v in zip(_mul(m(0, 0), m(1, 1)), _mul(m(0, 1), m(1, 0)))]
@@ -202,7 +202,7 @@ class Oracle:
 
     def value(self, n: Node):
         v = self._value(n)
-        if isinstance(v, np.ndarray) or isinstance(v, float):
+        if isinstance(v, np.ndarray | float):
             m = float(np.max(np.abs(v))) if np.size(v) else 0.0
             if np.isfinite(m):
                 self.mag = max(self.mag, m)

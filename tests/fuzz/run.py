@@ -79,15 +79,19 @@ def expected(prog: Program, images: dict, positions: list) -> tuple[list, int]:
     return out, dropped
 
 
-def compile_and_run(prog: Program, work: Path, double: bool) -> tuple[dict | None, str | None]:
-    """Build (in process) and run; (outputs by name, None) or (None, what went wrong)."""
+def compile_and_run(prog: Program, work: Path, double: bool,
+                    again: bool = False) -> tuple[dict | None, str | None]:
+    """Build (in process) and run; (outputs by name, None) or (None, what went wrong).
+    `again`: compile a second time, which must give the same C text."""
     from dcc.diagnostics import CompileError
     from dcc.driver import PhaseFailure, compile_program
     from dcc.options import Options
     src = work / "prog.diderot"
     exe = work / ("prog_d" if double else "prog_f")
     try:
-        compile_program(Options(source=str(src), output=str(exe), check_ir=True, double=double))
+        res = compile_program(Options(source=str(src), output=str(exe), check_ir=True, double=double))
+        if again and compile_program(Options(source=str(src), double=double))["c"] != res["c"]:
+            return None, "nondeterministic: two compiles gave different C text"
     except CompileError as e:
         return None, f"rejected ({'double' if double else 'float'}): {[d.message for d in e.diags]}"
     except PhaseFailure as f:
@@ -100,7 +104,8 @@ def compile_and_run(prog: Program, work: Path, double: bool) -> tuple[dict | Non
     args += [a for n, _, v in prog.inputs for a in (f"-{n}", repr(v))]
     args += ["-ipos", "ipos.nrrd"] if not prog.grid else []
     args += [a for n in names for a in (f"-o-{n}", f"{n}.{tag}.nrrd")]
-    r = subprocess.run([str(exe), "-n", "1", *args], cwd=work, capture_output=True, text=True, timeout=120)
+    r = subprocess.run([str(exe), "-n", "1", *args], cwd=work, capture_output=True, text=True, timeout=120,
+                       check=False)
     if r.returncode != 0:
         return None, f"run failed ({tag}, {r.returncode}): {r.stderr.strip()[:400]}"
     outs = {}
@@ -118,7 +123,8 @@ def _close(got, want, tol: float) -> bool:
     return bool(np.array_equal(nan, np.isnan(got)) and np.all(np.abs(got[~nan] - want[~nan]) <= tol))
 
 
-def check_program(prog: Program, work: Path, seed: int = 0, text: str | None = None) -> Report:
+def check_program(prog: Program, work: Path, seed: int = 0, text: str | None = None,
+                  determinism: bool = False) -> Report:
     """`text`: compile this instead of the program's own text (to test the harness)."""
     rep = Report()
     work.mkdir(parents=True, exist_ok=True)
@@ -130,7 +136,7 @@ def check_program(prog: Program, work: Path, seed: int = 0, text: str | None = N
     rep.strands = len(want or [])
     builds = {}
     for double in (False, True):
-        outs, err = compile_and_run(prog, work, double)
+        outs, err = compile_and_run(prog, work, double, determinism and not double)
         if err:
             rep.findings.append(err)
             return rep

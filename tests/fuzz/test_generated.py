@@ -19,7 +19,7 @@ SEEDS = range(30)
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_generated_program_matches_oracle(tmp_path: Path, seed: int):
-    rep = check_program(generate(seed), tmp_path, seed)
+    rep = check_program(generate(seed), tmp_path, seed, determinism=seed % 3 == 0)
     assert not rep.findings, "\n".join(rep.findings[:5])
 
 

@@ -32,7 +32,7 @@ def expr(n: Node | str | float, v2: bool = False) -> str:
         return n
     if isinstance(n, float):
         return real_lit(n)
-    e = lambda a: expr(a, v2)  # noqa: E731
+    e = lambda a: expr(a, v2)
     a = n.args
     match n.op:
         case "real":
@@ -166,4 +166,4 @@ def program_text(p: Program) -> str:
     return "\n".join(out) + "\n"
 
 
-__all__ = ["program_text", "KERNELS"]
+__all__ = ["KERNELS", "program_text"]
