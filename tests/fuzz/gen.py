@@ -347,7 +347,7 @@ class Generator:
         c, d, e = self.c, self.d, lambda ty: self.expr(ty, depth - 1)
         ty = T(*shape)
         dd = d if d > 1 else 2
-        op = c.pick(["add", "sub", "neg", "scale", "div", "cond", "lerp", "clamp", "probe_at", "inner",
+        op = c.pick(["add", "sub", "neg", "scale", "div", "cond", "lerp", "clamp", "probe_at", "probe_far", "inner",
                      "outer", "cross", "index", "cons"] + (["fn1", "fn2", "pow", "norm", "trace", "det",
                                                               "evals", "colon", "int2real", "modulate"]
                                                              if not shape else
@@ -379,6 +379,18 @@ class Generator:
                 "clamp", (self._real(-1), self._real(1), e(self.pos_ty)), self.pos_ty)), self.pos_ty)),
                 self.pos_ty)
             return Node("probe", (c.pick(fs).name, p), ty)
+        if op == "probe_far":   # a probe that may leave the image (NaN), maybe guarded by inside
+            fs = [f for f in self.fields if f.node.ty[2] == shape]
+            if not fs:
+                return None
+            f = c.pick(fs).name
+            off = self._real(c.real(-2.5, 2.5)) if d == 1 else Node(
+                "cons", tuple(self._real(c.real(-2.5, 2.5)) for _ in range(d)), self.pos_ty)
+            p = Node("add", (self._var("pos", self.pos_ty), off), self.pos_ty)
+            probe = Node("probe", (f, p), ty)
+            if c.chance(0.5):
+                return probe
+            return Node("cond", (Node("inside", (p, f), BOOL), probe, e(ty)), ty)
         if op == "inner" and len(shape) <= 1:
             if shape == ():
                 v = T(dd)

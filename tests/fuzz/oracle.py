@@ -115,6 +115,9 @@ class Oracle:
             case "conv":
                 data, M, t = self.images[a[0]]
                 order = n.ty[3]
+                xi = to_index(M, t, np.atleast_1d(x))
+                if np.min(np.abs(xi - np.round(xi))) < 1e-4:   # floor(xi) decides the support test
+                    self.fragile = True
                 pts = np.atleast_1d(x)[None, :]
                 js = probe_derivs(data, M, t, n.attr("kernel"), pts, max_deriv=order)
                 return [np.asarray(j[0]) for j in js] + [None] * (3 - len(js))
@@ -203,9 +206,8 @@ class Oracle:
     def value(self, n: Node):
         v = self._value(n)
         if isinstance(v, np.ndarray | float):
-            m = float(np.max(np.abs(v))) if np.size(v) else 0.0
-            if np.isfinite(m):
-                self.mag = max(self.mag, m)
+            m = np.abs(np.asarray(v))
+            self.mag = max(self.mag, float(np.max(m, where=np.isfinite(m), initial=0.0)))
         return v
 
     def tie(self, x: float) -> None:
@@ -268,7 +270,7 @@ class Oracle:
                 return float(np.linalg.det(v(a[0])))
             case "inv":
                 m = v(a[0])
-                if np.linalg.cond(m) > 100:
+                if not np.all(np.isfinite(m)) or np.linalg.cond(m) > 100:
                     self.fragile = True
                     return np.zeros_like(m)
                 return np.linalg.inv(m)
@@ -278,6 +280,9 @@ class Oracle:
                 return v(a[0]) * v(a[1])
             case "evals" | "evecs_outer":
                 m = v(a[0])
+                if not np.all(np.isfinite(m)):
+                    self.fragile = True
+                    m = np.eye(len(m))
                 w, vec = np.linalg.eigh(m)
                 w, vec = w[::-1], vec[:, ::-1]
                 gap = np.min(np.abs(np.diff(w)))
@@ -298,10 +303,14 @@ class Oracle:
                     r = math.fmod(x, y)
                     self.tie(min(abs(r), abs(y) - abs(r)))
                     return r
-                return {"min": min, "max": max, "atan2": math.atan2}[fn](x, y)
+                if fn == "min":         # as C's (x < y ? x : y), NaN included
+                    return min(y, x)    # x if x < y else y
+                if fn == "max":
+                    return max(y, x)
+                return math.atan2(x, y)
             case "clamp":
-                lo, hi, x = v(a[0]), v(a[1]), v(a[2])
-                return np.minimum(np.maximum(x, lo), hi) if isinstance(x, np.ndarray) else min(max(x, lo), hi)
+                lo, hi, x = v(a[0]), v(a[1]), v(a[2])   # clamp(lo, hi, NaN) = lo (docs/design.md)
+                return _f(np.where(np.asarray(x) > lo, np.where(np.asarray(x) < hi, x, hi), lo))
             case "lerp3":
                 x, y, t = v(a[0]), v(a[1]), v(a[2])
                 return x + t * (y - x)
@@ -349,6 +358,8 @@ class Oracle:
         raise ValueError(f"oracle: no rule for {n.op}")
 
     def _fn1(self, fn: str, x: float) -> float:
+        if math.isnan(x):
+            return x
         if fn in ("floor", "ceil", "trunc"):
             self.tie(x - round(x))
         if fn == "round":
