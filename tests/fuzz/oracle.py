@@ -12,7 +12,9 @@ continue, the initialize/start/stabilize methods).  Values that the compiled pro
 may legitimately round to a different result are *fragile* and are not compared:
 comparisons (and floor/round/fmod) within a relative 1e-3 of their tie, normalize
 and |x| near 0, inv of a matrix of condition number above 100, evals/evecs with
-eigenvalues within 5% of each other.  Fragility taints the variables assigned from
+eigenvalues within 5% of each other, and a probe outside its image (NaN) that is not
+the whole value assigned (algebra such as F − F = 0 or ε·∇∇F = 0 may drop the NaN, as
+the original's simplifications do).  Fragility taints the variables assigned from
 it; a fragile `if` condition drops the strand.  Each variable carries `mag`, the
 largest magnitude of any intermediate value it was computed from: the comparison
 tolerance is rtol·max(1, mag).
@@ -319,7 +321,11 @@ class Oracle:
                 return x + ((t - x0) / (x1 - x0)) * (y - x)
             case "cond":
                 c = v(a[0])
-                x, y = v(a[1]), v(a[2])      # both evaluated: their magnitudes bound rounding
+                seen = self.nan_probe
+                x, fx = v(a[1]), self.nan_probe
+                self.nan_probe = seen
+                y, fy = v(a[2]), self.nan_probe   # both evaluated: their magnitudes bound rounding
+                self.nan_probe = fx if c else fy
                 return x if c else y
             case "int2real":
                 return float(v(a[0]))
@@ -328,7 +334,9 @@ class Oracle:
                 return _f(np.asarray(v(a[0]))[idx])
             case "probe":
                 x = np.asarray(v(a[1]), dtype=np.float64)
-                return _f(np.array(self.jet(a[0], x)[0], dtype=np.float64))
+                val = np.array(self.jet(a[0], x)[0], dtype=np.float64)
+                self.nan_probe = self.nan_probe or bool(np.any(np.isnan(val)))
+                return _f(val)
             case "inside":
                 return self.inside(a[1], np.asarray(v(a[0]), dtype=np.float64))
             case "iadd" | "isub" | "imul" | "imin" | "imax":
@@ -402,8 +410,10 @@ class Oracle:
         return float(pos[0]) if p.dim == 1 else pos
 
     def _assign(self, name: str, op: str, e: Node) -> None:
-        self.fragile, self.mag = False, 0.0
+        self.fragile, self.mag, self.nan_probe = False, 0.0, False
         val = self.value(e)
+        if self.nan_probe and not (e.op == "probe" and self.fields[e.args[0]].op == "conv"):
+            self.fragile = True   # F − F, ∇×∇F, clamp(NaN), ...: algebra may drop the NaN
         if op != "=":
             old = self.env[name]
             val = {"+=": lambda: old + val, "-=": lambda: old - val}[op]()
@@ -421,9 +431,9 @@ class Oracle:
                 case "assign":
                     self._assign(s.name, s.op, s.expr)
                 case "if":
-                    self.fragile, self.mag = False, 0.0
+                    self.fragile, self.mag, self.nan_probe = False, 0.0, False
                     c = self.value(s.expr)
-                    if self.fragile:
+                    if self.fragile or self.nan_probe:
                         raise StrandFragile()
                     r = self._block(s.then if c else s.other)
                     if r is not None:
