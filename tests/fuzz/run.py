@@ -11,7 +11,9 @@ NaN.  It returns a `Report`; a compiler failure of any kind is a finding too.
 
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +27,7 @@ from .gen import Program
 from .oracle import Oracle, StrandFragile
 from .text import program_text
 
+ROOT = Path(__file__).resolve().parents[2]
 RTOL_DOUBLE = 1e-9
 RTOL_FLOAT = 2e-4
 KINDS = {(2,): "2-vector", (3,): "3-vector", (2, 2): "2d-matrix", (3, 3): "3d-matrix"}
@@ -82,7 +85,7 @@ def expected(prog: Program, images: dict, positions: list) -> tuple[list, int]:
 def compile_and_run(prog: Program, work: Path, double: bool,
                     again: bool = False) -> tuple[dict | None, str | None]:
     """Build (in process) and run; (outputs by name, None) or (None, what went wrong).
-    `again`: compile a second time, which must give the same C text."""
+    `again`: compile again in another process with another hash seed: the same C text."""
     from dcc.diagnostics import CompileError
     from dcc.driver import PhaseFailure, compile_program
     from dcc.options import Options
@@ -90,8 +93,8 @@ def compile_and_run(prog: Program, work: Path, double: bool,
     exe = work / ("prog_d" if double else "prog_f")
     try:
         res = compile_program(Options(source=str(src), output=str(exe), check_ir=True, double=double))
-        if again and compile_program(Options(source=str(src), double=double))["c"] != res["c"]:
-            return None, "nondeterministic: two compiles gave different C text"
+        if again and _c_text_elsewhere(src, double) != res["c"]:
+            return None, "nondeterministic: another process (PYTHONHASHSEED=12345) emitted other C text"
     except CompileError as e:
         return None, f"rejected ({'double' if double else 'float'}): {[d.message for d in e.diags]}"
     except PhaseFailure as f:
@@ -113,6 +116,14 @@ def compile_and_run(prog: Program, work: Path, double: bool,
         data, _ = nrrd.read(str(work / f"{n}.{tag}.nrrd"), index_order="C")
         outs[n] = np.asarray(data, dtype=np.float64)
     return outs, None
+
+
+def _c_text_elsewhere(src: Path, double: bool) -> str:
+    out = src.with_suffix(".again.c")
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}
+    subprocess.run([sys.executable, "-m", "dcc", str(src), "--emit-c", str(out), *(["--double"] if double else [])],
+                   cwd=ROOT, env=env, capture_output=True, timeout=300, check=False)
+    return out.read_text() if out.exists() else ""
 
 
 def _close(got, want, tol: float) -> bool:
