@@ -494,3 +494,13 @@ class Generator:
 
 def generate(seed: int, max_exprs: int = 12) -> Program:
     return Generator(Chooser(seed), max_exprs).program()
+
+
+def programs(max_exprs: int = 12):
+    """A hypothesis strategy of generated programs (they shrink towards small choices)."""
+    from hypothesis import strategies as st
+
+    @st.composite
+    def build(draw):
+        return Generator(DrawChooser(draw), max_exprs).program()
+    return build()

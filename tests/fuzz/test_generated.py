@@ -8,9 +8,8 @@ from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
-from tests.fuzz.gen import DrawChooser, Generator, generate
+from tests.fuzz.gen import generate, programs
 from tests.fuzz.run import check_program
 from tests.fuzz.text import program_text
 
@@ -49,8 +48,7 @@ def test_harness_reports_a_miscompile(tmp_path: Path):
 
 @settings(max_examples=4, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(st.data())
-def test_hypothesis_programs_match_oracle(tmp_path_factory, data):
-    prog = Generator(DrawChooser(data.draw), max_exprs=6).program()
+@given(programs(max_exprs=6))
+def test_hypothesis_programs_match_oracle(tmp_path_factory, prog):
     rep = check_program(prog, tmp_path_factory.mktemp("hyp"), 0)
     assert not rep.findings, "\n".join(rep.findings[:5])
