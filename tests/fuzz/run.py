@@ -30,6 +30,7 @@ from .text import program_text
 ROOT = Path(__file__).resolve().parents[2]
 RTOL_DOUBLE = 1e-9
 RTOL_FLOAT = 2e-4
+FLOAT_MAX_MAG = 1e30    # values whose computation went beyond this are compared in double only
 KINDS = {(2,): "2-vector", (3,): "3-vector", (2, 2): "2d-matrix", (3, 3): "3d-matrix"}
 
 
@@ -173,13 +174,17 @@ def check_program(prog: Program, work: Path, seed: int = 0, text: str | None = N
             shape = np.shape(val)
             gf, gd = got_f[s].reshape(shape), got_d[s].reshape(shape)
             exact = ty == ("int",)
+            in_float = exact or mag < FLOAT_MAX_MAG    # else float may overflow on the way
+            rep.fragile += not in_float
             for tag, got, tol in (("double", gd, 0 if exact else RTOL_DOUBLE * scale),
                                   ("float", gf, 0 if exact else RTOL_FLOAT * scale)):
+                if tag == "float" and not in_float:
+                    continue
                 rep.compared += 1
                 if not _close(got, val, tol):
                     rep.findings.append(f"{name} strand {s} ({tag}): got {got.tolist()}, want "
                                         f"{np.asarray(val).tolist()} (tol {tol:.3g})")
-            if not _close(gf, gd, 0 if exact else RTOL_FLOAT * scale):
+            if in_float and not _close(gf, gd, 0 if exact else RTOL_FLOAT * scale):
                 rep.findings.append(f"{name} strand {s}: float {gf.tolist()} vs double {gd.tolist()}")
     return rep
 
