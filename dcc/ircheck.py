@@ -89,8 +89,9 @@ def _check_body(body: ir.Body, visible: set[ir.Temp], in_method: bool, seen: set
                         raise InternalError(f"imported t{x.id} is not defined before its If")
                 _check_body(t, defined | set(im), in_method, seen)
                 _check_body(o, defined | set(im), in_method, seen)
-                then_defs = _defs(t) | defined
-                other_defs = _defs(o) | defined
+                # a branch may pass on a value it imported (computed on every path into it)
+                then_defs = _defs(t) | defined | set(im)
+                other_defs = _defs(o) | defined | set(im)
                 for p in phis:
                     if p.then not in then_defs or p.other not in other_defs:
                         raise InternalError(f"phi t{p.dst.id} has an operand from outside its branch")
@@ -139,6 +140,8 @@ def _check_stage(s: ir.Stmt, phase: str) -> None:
             raise InternalError(f"op '{s.op}' is not a LowIR op")
         if s.op in REAL_ARITH and any(a.ty in (REAL, WREAL) and a.ty != s.dst.ty for a in s.args):
             raise InternalError(f"t{s.dst.id} = {s.op} mixes real types {[str(a.ty) for a in s.args]} -> {s.dst.ty}")
+        if s.op in ("vmul", "vadd") and any(a.ty != s.dst.ty for a in s.args):
+            raise InternalError(f"t{s.dst.id} = {s.op} mixes vector types {[str(a.ty) for a in s.args]} -> {s.dst.ty}")
         if s.op in CONVERT and (s.args[0].ty, s.dst.ty) != CONVERT[s.op]:
             raise InternalError(f"t{s.dst.id} = {s.op} of a {s.args[0].ty} to a {s.dst.ty}")
         return
