@@ -12,12 +12,17 @@ from hypothesis import strategies as st
 from dcc.diagnostics import CompileError
 from dcc.driver import compile_program
 from dcc.options import Options
+from tests.fuzz.mutate import KINDS, apply_mutation
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = re.compile(r"\s+|//[^\n]*|\"[^\"]*\"|[A-Za-z_][A-Za-z_0-9']*|\d+\.\d+|\d+|\S")
 SOURCES = {p.name: p.read_text() for p in (ROOT / "programs/paper").glob("*.diderot")
            if p.name in ("fig2.diderot", "appC.diderot", "sec41_critical.diderot", "fig4.diderot",
                          "appD2.diderot")}
+
+
+REPLACEMENTS = ["+", "-", "*", "•", "⊗", "∇", "1", "0.5", "x", "(", ")", "[", "]", ";", "F", "pos", "if",
+                "else", "|", "sphere", "new", "die", "stabilize", "P", "{", "}", "sum", "in"]
 
 
 def tokens(text: str) -> list[str]:
@@ -30,18 +35,9 @@ def mutated(draw):
     toks = tokens(SOURCES[name])
     for _ in range(draw(st.integers(1, 3))):
         i = draw(st.integers(0, len(toks) - 1))
-        kind = draw(st.sampled_from(["delete", "swap", "dup", "replace"]))
+        kind = draw(st.sampled_from(KINDS))
         j = draw(st.integers(0, len(toks) - 1))
-        if kind == "delete":
-            del toks[i]
-        elif kind == "swap":
-            toks[i], toks[j] = toks[j], toks[i]
-        elif kind == "dup":
-            toks.insert(i, toks[j])
-        else:
-            toks[i] = draw(st.sampled_from(["+", "-", "*", "•", "⊗", "∇", "1", "0.5", "x", "(", ")",
-                                            "[", "]", ";", "F", "pos", "if", "else", "|", "sphere",
-                                            "new", "die", "stabilize", "P", "{", "}", "sum", "in"]))
+        apply_mutation(toks, kind, i, j, draw(st.sampled_from(REPLACEMENTS)))
     return "".join(toks)
 
 

@@ -48,16 +48,24 @@ def mutant(rng: random.Random) -> tuple[str, str]:
     vocab = vocabulary()
     for _ in range(rng.randint(1, 3)):
         i, j = rng.randrange(len(toks)), rng.randrange(len(toks))
-        kind = rng.choice(("delete", "swap", "dup", "replace"))
-        if kind == "delete":
-            del toks[i]
-        elif kind == "swap":
-            toks[i], toks[j] = toks[j], toks[i]
-        elif kind == "dup":
-            toks.insert(i, toks[j])
-        else:
-            toks[i] = rng.choice(vocab)
+        apply_mutation(toks, rng.choice(KINDS), i, j, rng.choice(vocab))
     return name, "".join(toks)
+
+
+KINDS = ("delete", "swap", "dup", "replace")
+
+
+def apply_mutation(toks: list[str], kind: str, i: int, j: int, token: str) -> None:
+    """Mutate toks in place: delete token i, swap i and j, insert a copy of j at i,
+    or replace i by token."""
+    if kind == "delete":
+        del toks[i]
+    elif kind == "swap":
+        toks[i], toks[j] = toks[j], toks[i]
+    elif kind == "dup":
+        toks.insert(i, toks[j])
+    else:
+        toks[i] = token
 
 
 def check_mutant(text: str, path: Path, build: bool) -> tuple[str, str | None]:
