@@ -337,7 +337,8 @@ static int dcc_lib_axes(const @@NS@@_world_t *w, const char *kind, int ncomp, si
     return na;
 }
 
-static int dcc_lib_output_shape(@@NS@@_world_t *w, int i, uint32_t *out, int snap)
+/* the axis sizes of an output of ncomp components (kind: of axis 0) */
+static int dcc_lib_shape(@@NS@@_world_t *w, const char *kind, int ncomp, uint32_t *out, int snap)
 {
     uint32_t *sel;
     size_t nout;
@@ -347,10 +348,15 @@ static int dcc_lib_output_shape(@@NS@@_world_t *w, int i, uint32_t *out, int sna
     free(sel);
     int sizes[8];
     const char *kinds[8];
-    int na = dcc_lib_axes(w, dcc_lib_vars[i].kind, dcc_lib_vars[i].ncomp, nout, sizes, kinds);
+    int na = dcc_lib_axes(w, kind, ncomp, nout, sizes, kinds);
     for (int a = 0; a < na; a++)
         out[a] = (uint32_t)sizes[a];
     return na;
+}
+
+static int dcc_lib_output_shape(@@NS@@_world_t *w, int i, uint32_t *out, int snap)
+{
+    return dcc_lib_shape(w, dcc_lib_vars[i].kind, dcc_lib_vars[i].ncomp, out, snap);
 }
 
 static bool dcc_lib_output_get(@@NS@@_world_t *w, int i, void *buf, int snap)
@@ -402,19 +408,8 @@ static const dcc_seq *dcc_lib_seq_of(const dcc_strand_t *S, uint32_t k, const dc
 /* the lengths array's axes: 2, then the grid or the strand list */
 static int dcc_lib_seq_shape(@@NS@@_world_t *w, int i, uint32_t *out, int snap)
 {
-    uint32_t *sel;
-    size_t nout;
-    w->err[0] = 0;
-    if (dcc_lib_select(w, &sel, &nout, snap))
-        return -1;
-    free(sel);
-    int sizes[8];
-    const char *kinds[8];
-    int na = dcc_lib_axes(w, "2-vector", 2, nout, sizes, kinds);
     (void)i;
-    for (int a = 0; a < na; a++)
-        out[a] = (uint32_t)sizes[a];
-    return na;
+    return dcc_lib_shape(w, "2-vector", 2, out, snap);
 }
 
 static int64_t dcc_lib_seq_count(@@NS@@_world_t *w, int i, int snap)
