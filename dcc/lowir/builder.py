@@ -80,7 +80,8 @@ class LowBuilder:
 
     def op(self, ty: object, op: str, args: tuple[ir.Temp, ...], attrs: tuple = ()) -> ir.Temp:
         # real arithmetic folds only with a constant operand: most calls skip fold
-        if op not in _REAL_ARITH or any(a in self.consts for a in args):
+        c = self.consts
+        if op not in _REAL_ARITH or args[0] in c or args[-1] in c:   # (binary ops)
             folded = self.fold(op, args)
             if folded is not None:
                 return folded
