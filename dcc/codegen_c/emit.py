@@ -205,12 +205,14 @@ class FuncEmitter:
     # branch may be reused after it (If.exports), so C block scoping cannot follow
     # the IR's; the zero initializers keep -Wmaybe-uninitialized quiet and cost nothing
     decls: dict[str, str] = field(default_factory=dict)
+    ctypes: dict[str, tuple[str, int]] = field(default_factory=dict)   # name -> (C type, array length or 0)
     uses: dict[ir.Temp, int] | None = None       # use counts over the whole function (chunking)
     chunks: list[str] | None = None              # chunk functions made while emitting (C text)
     params: dict[ir.Temp, str] = field(default_factory=dict)   # the function's parameters, C types
 
     def declare(self, t: ir.Temp, ctype_: str, n: int = 0) -> str:
         name = self.name(t)
+        self.ctypes[name] = (ctype_, n)
         if n:
             self.decls[name] = f"{ctype_} {name}[{n}];"
         elif ctype_.endswith("*"):
@@ -281,9 +283,8 @@ class FuncEmitter:
         after: list[C.CStmt] = []
         for t in exports:
             n = self.name(t)
-            decl = sub.decls[n]
-            self.decls[n] = decl
-            ty, size = _decl_type(decl)
+            self.decls[n] = sub.decls[n]
+            self.ctypes[n] = ty, size = sub.ctypes[n]
             if size:
                 params.append(f"{ty} *restrict o_{n}")
                 stmts.append(C.Line(f"memcpy(o_{n}, {n}, sizeof {n});"))
@@ -291,12 +292,12 @@ class FuncEmitter:
                 continue
             g = groups.setdefault(ty, [])
             gi = list(groups).index(ty)
-            after.append(C.Line(f"{n} = {_export_array(len(self.chunks), gi, ty)}[{len(g)}];"))
+            after.append(C.Line(f"{n} = cx{len(self.chunks)}_{gi}[{len(g)}];"))
             stmts.append(C.Line(f"o_{gi}[{len(g)}] = {n};"))
             g.append(n)
         decls = []
         for i, (ty, names) in enumerate(groups.items()):
-            arr = _export_array(len(self.chunks), i, ty)
+            arr = f"cx{len(self.chunks)}_{i}"
             params.append(f"{ty} *restrict o_{i}")
             call.append(arr)
             decls.append(C.Line(f"{ty} {arr}[{len(names)}];"))
@@ -309,10 +310,9 @@ class FuncEmitter:
         n = self.name(t)
         if t in self.params:
             return f"{self.params[t]} {n}"
-        decl = self.decls.get(n)
-        if decl is None:
+        if n not in self.ctypes:
             raise InternalError(f"c: chunk import {n} has no declaration")
-        ty, size = _decl_type(decl)
+        ty, size = self.ctypes[n]
         if size:
             return f"const {ty} *restrict {n}"
         return f"{ty}{'' if ty.endswith('*') else ' '}{n}"
@@ -602,22 +602,6 @@ def _decl(ty: object, name: str) -> str:
 
 CHUNK_MIN = 1000   # straight-line Lets before a run is split into functions
 CHUNK = 500       # Lets per function
-
-
-def _export_array(chunk: int, group: int, ty: str) -> str:
-    return f"cx{chunk}_{group}"
-
-
-def _decl_type(decl: str) -> tuple[str, int]:
-    """(C type, array length or 0) of a temp declaration made by FuncEmitter.declare."""
-    head = decl.split("=")[0].strip().rstrip(";").strip()
-    if head.endswith("]"):
-        base, _, n = head[:-1].partition("[")
-        ty = base.rsplit(" ", 1)[0]
-        return ty, int(n)
-    if "*" in head:
-        return head[:head.rindex("*") + 1].strip(), 0
-    return head.rsplit(" ", 1)[0], 0
 
 
 def wide_state(mod: ir.Module) -> set[str]:

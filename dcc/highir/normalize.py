@@ -115,8 +115,7 @@ class Fuser:
         m = len(t.alpha)
         if tuple(t.alpha) != tuple(E.V(i) for i in range(m)) or tuple(dx) != tuple(E.V(i) for i in range(m, n)):
             return 0
-        k = len(dx) + self.dtail.get(args[t.p], 0) if t.p < len(args) else 0
-        k = min(k, n)
+        k = len(dx) + self.dtail.get(args[t.p], 0)   # the field's own tail: at most m indices
         if k < (2 if probe else 1) or len(set(e.index[n - k:])) != 1:
             return 0
         return k
