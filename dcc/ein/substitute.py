@@ -8,8 +8,9 @@ It guarantees:
 * result params = outer.params[:pos] + inner.params + outer.params[pos+1:], so the
   caller builds the argument list the same way;
 * every `Tensor(pos, α)` / `Field(pos, α)` of outer is replaced by inner's body
-  with inner's free index Vi mapped to α[i] and inner's binders renamed above every
-  variable of outer (no capture, no variable bound twice on a path);
+  with inner's free index Vi mapped to α[i] and inner's binders shifted above every
+  variable of outer (no capture, no variable bound twice on a path; sub-terms that
+  inner shares stay shared);
 * parameter references are renumbered to match the new parameter list.
 
 A `TenParam(subst=False)` (probe positions, det) is never substituted: asking is
@@ -26,7 +27,7 @@ from .traverse import (
     is_field_term,
     map_children,
     map_params,
-    rename_all_binders,
+    shift_bound,
     subst_index,
 )
 
@@ -39,7 +40,7 @@ def substitute(outer: Ein, pos: int, inner: Ein) -> Ein:
         body = Lift(body)
     body = map_params(body, lambda q: q + pos)
     start = fresh_var(outer.body, extra=set(range(len(outer.index))))
-    body, _ = rename_all_binders(body, max(start, len(inner.index)))
+    body = shift_bound(body, len(inner.index), max(0, start - len(inner.index)))
     shift = len(inner.params) - 1
     renumbered = map_params(outer.body, lambda p: p if p < pos else _HOLE if p == pos else p + shift)
     new_body = _splice(renumbered, body)

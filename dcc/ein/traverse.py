@@ -240,6 +240,31 @@ def rename_all_binders(t: Term, start: int) -> tuple[Term, int]:
     return (with_children(t, tuple(kids)) if kids else t), start
 
 
+def shift_bound(t: Term, n: int, off: int) -> Term:
+    """Every variable >= n of t (its Sum binders, when its free variables are below n)
+    raised by off.  Each distinct sub-term is rewritten once, so sub-terms shared by
+    interning stay shared, and a variable still is bound at most once on a path."""
+    if off == 0:
+        return t
+    memo: dict[Term, Term] = {}
+
+    def index(i: Index) -> Index:
+        return V(i.i + off) if isinstance(i, V) and i.i >= n else i
+
+    def go(x: Term) -> Term:
+        r = memo.get(x)
+        if r is None:
+            if isinstance(x, Sum):
+                y = map_children(x, go)
+                binds = tuple((v + off if v >= n else v, lo, hi) for v, lo, hi in x.binds)
+                r = Sum(binds, y.e)
+            else:
+                r = map_own_indices(map_children(x, go), index)
+            memo[x] = r
+        return r
+    return go(t)
+
+
 def map_params(t: Term, fn: Callable[[int], int]) -> Term:
     """Renumber parameter references (tensor, field, image, kernel, probe position)."""
     match t:
