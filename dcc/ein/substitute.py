@@ -89,10 +89,20 @@ _HOLE = -1  # the substituted parameter's number while outer is renumbered
 
 
 def _splice(t: Term, body: Term) -> Term:
-    """Replace each Tensor/Field reference to the hole by body at its indices."""
-    match t:
-        case Tensor(p, alpha) | Field(p, alpha) if p == _HOLE:
-            return subst_index(body, {i: a for i, a in enumerate(alpha)})
-        case Probe(_, p) if p == _HOLE:
-            raise ValueError("substitute: the probe position parameter is not substitutable")
-    return map_children(t, lambda k: _splice(k, body))
+    """Replace each Tensor/Field reference to the hole by body at its indices
+    (each distinct sub-term of t once)."""
+    memo: dict[Term, Term] = {}
+
+    def go(x: Term) -> Term:
+        r = memo.get(x)
+        if r is None:
+            match x:
+                case Tensor(p, alpha) | Field(p, alpha) if p == _HOLE:
+                    r = subst_index(body, {i: a for i, a in enumerate(alpha)})
+                case Probe(_, p) if p == _HOLE:
+                    raise ValueError("substitute: the probe position parameter is not substitutable")
+                case _:
+                    r = map_children(x, go)
+            memo[x] = r
+        return r
+    return go(t)

@@ -190,14 +190,26 @@ def mentions(t: Term, var: int) -> bool:
 
 
 def subst_index(t: Term, mapping: Mapping[int, Index]) -> Term:
-    """Replace free variables by indices (capture-avoiding)."""
-    mapping = {k: v for k, v in mapping.items() if k in free_vars(t)}
-    if not mapping:
-        return t
-    if isinstance(t, Sum):
-        return _subst_sum(t, mapping)
-    t = map_own_indices(t, lambda i: mapping.get(i.i, i) if isinstance(i, V) else i)
-    return map_children(t, lambda k: subst_index(k, mapping))
+    """Replace free variables by indices (capture-avoiding).  Each distinct sub-term
+    is rewritten once (the result of a shared sub-term is shared)."""
+    memo: dict[Term, Term] = {}
+
+    def go(x: Term, m: Mapping[int, Index]) -> Term:
+        r = memo.get(x)
+        if r is not None:
+            return r
+        fv = free_vars(x)
+        m = {k: v for k, v in m.items() if k in fv}
+        if not m:
+            r = x
+        elif isinstance(x, Sum):
+            r = _subst_sum(x, m)
+        else:
+            y = map_own_indices(x, lambda i: m.get(i.i, i) if isinstance(i, V) else i)
+            r = map_children(y, lambda k: go(k, m))
+        memo[x] = r
+        return r
+    return go(t, mapping)
 
 
 def _subst_sum(t: Sum, mapping: Mapping[int, Index]) -> Term:
@@ -266,20 +278,28 @@ def shift_bound(t: Term, n: int, off: int) -> Term:
 
 
 def map_params(t: Term, fn: Callable[[int], int]) -> Term:
-    """Renumber parameter references (tensor, field, image, kernel, probe position)."""
-    match t:
-        case Tensor(p, alpha):
-            return t if fn(p) == p else Tensor(fn(p), alpha)
-        case Field(p, alpha):
-            return t if fn(p) == p else Field(fn(p), alpha)
-        case Conv(img, alpha, krn, dx):
-            if (fn(img), fn(krn)) == (img, krn):
-                return t
-            return Conv(fn(img), alpha, fn(krn), dx)
-        case Probe(e, pos):
-            e2 = map_params(e, fn)
-            return t if (e2 is e and fn(pos) == pos) else Probe(e2, fn(pos))
-    return map_children(t, lambda k: map_params(k, fn))
+    """Renumber parameter references (tensor, field, image, kernel, probe position).
+    Each distinct sub-term is rewritten once."""
+    memo: dict[Term, Term] = {}
+
+    def go(x: Term) -> Term:
+        r = memo.get(x)
+        if r is None:
+            match x:
+                case Tensor(p, alpha):
+                    r = x if fn(p) == p else Tensor(fn(p), alpha)
+                case Field(p, alpha):
+                    r = x if fn(p) == p else Field(fn(p), alpha)
+                case Conv(img, alpha, krn, dx):
+                    r = x if (fn(img), fn(krn)) == (img, krn) else Conv(fn(img), alpha, fn(krn), dx)
+                case Probe(e, pos):
+                    e2 = go(e)
+                    r = x if (e2 is e and fn(pos) == pos) else Probe(e2, fn(pos))
+                case _:
+                    r = map_children(x, go)
+            memo[x] = r
+        return r
+    return go(t)
 
 
 def sort_key(i: Index) -> tuple[int, int]:

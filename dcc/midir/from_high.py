@@ -23,6 +23,7 @@ Field-, kernel- and image-valued Lets that remain are dead and dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from itertools import product
 
 from dcc import ein as E
@@ -253,8 +254,13 @@ def _replace_probes(t: E.Term, repl: dict) -> E.Term:
             p, one_d = repl[(x.e.img, x.e.krn, x.pos, len(x.e.dx))]
             return E.Tensor(p, tuple(x.e.alpha) + (() if one_d else tuple(x.e.dx)))
         return x
+    memo: dict[E.Term, E.Term] = {}
+
     def rec(x: E.Term) -> E.Term:
-        return fn(x) if isinstance(x, E.Probe) else map_children(x, rec)
+        r = memo.get(x)
+        if r is None:
+            r = memo[x] = fn(x) if isinstance(x, E.Probe) else map_children(x, rec)
+        return r
     return rec(t)
 
 
@@ -279,6 +285,7 @@ def _params_used(t: E.Term) -> set[int]:
     return out
 
 
+@lru_cache(maxsize=None)
 def _sep_sum(shape: tuple[int, ...], d: int, s: int) -> E.Ein:
     """λ(V, w0..w_{d-1})⟨Σ_{i_{d-1}} w_{d-1}[i] … Σ_{i0} w0[i0] V[α, i0, …]⟩_α, x innermost."""
     na = len(shape)
