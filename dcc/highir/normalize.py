@@ -77,7 +77,11 @@ class Fuser:
                 if d is None or d[0].op != "ein" or not self.substitutable(e, i, a, d, depth):
                     continue
                 inner = d[0]
-                e = E.substitute(e, i, inner.attr("ein"))
+                key = ("substitute", e, i, inner.attr("ein"))   # inlined functions repeat them
+                hit = self.memo.get(key)
+                if hit is None:
+                    hit = self.memo[key] = E.substitute(e, i, inner.attr("ein"))
+                e = hit
                 args = args[:i] + list(inner.args) + args[i + 1:]
                 self.uses[a] -= 1
                 self.uses.update(inner.args)
@@ -171,7 +175,7 @@ def _has_probe(e: E.Ein) -> bool:
 
 def normalize_module(mod: ir.Module) -> ir.Module:
     stats: Counter = Counter()
-    memo: dict = {}          # normal forms, shared by every EIN of the program
+    memo: dict = {}          # normal forms and substitutions, shared by every EIN of the program
     funcs = []
     for f in mod.funcs:
         body = Fuser(f, stats, memo).body(f.body, 0)
