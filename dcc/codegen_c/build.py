@@ -162,20 +162,80 @@ def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = Tru
     """Compile and link; returns True when the executable came from the cache."""
     fl = flags(double, long_int, sanitizer_flags(sanitize), portable=portable)
     pfl = fl + list(host_target(cc())[2] if "-march=native" in fl else ())   # the program's own flags
-    key = _hash(c_text, " ".join(pfl), runtime_hash(fl))
+    key = _hash(c_text, " ".join(pfl), runtime_hash(fl), str(build_jobs()))
     cached = cache_dir() / f"exe-{key}"
     if use_cache and cached.exists():
         _install(cached, out)
         return True
     objs = runtime_objects(fl)
     with tempfile.TemporaryDirectory(dir=cache_dir()) as td:
-        src = Path(td) / "prog.c"
-        src.write_text(c_text)
         exe = Path(td) / "prog"
-        _run([cc(), *pfl, str(src), *map(str, objs), "-o", str(exe), *LIBS], "the generated program")
+        units = split_units(c_text, build_jobs())
+        if units is None:
+            src = Path(td) / "prog.c"
+            src.write_text(c_text)
+            _run([cc(), *pfl, str(src), *map(str, objs), "-o", str(exe), *LIBS], "the generated program")
+        else:
+            srcs = [Path(td) / f"prog{i}.c" for i in range(len(units))]
+            for p, text in zip(srcs, units):
+                p.write_text(text)
+            with ThreadPoolExecutor(max_workers=len(srcs)) as pool:
+                list(pool.map(lambda p: _run([cc(), *pfl, "-c", str(p), "-o", str(p.with_suffix(".o"))],
+                                             "the generated program"), srcs))
+            _run([cc(), *pfl, *(str(p.with_suffix(".o")) for p in srcs), *map(str, objs), "-o", str(exe),
+                  *LIBS], "the generated program")
         os.replace(exe, cached) if use_cache else shutil.copy2(exe, cached)
     _install(cached, out)
     return False
+
+
+SPLIT_MIN_LINES = 6000    # smaller programs build faster as one translation unit
+
+
+def build_jobs() -> int:
+    """How many C compilers a build runs at once: $DCC_BUILD_JOBS, else the CPUs this
+    process may use, at most 4."""
+    v = os.environ.get("DCC_BUILD_JOBS", "")
+    if v:
+        if not v.isdigit() or int(v) < 1:
+            raise UsageError(f"DCC_BUILD_JOBS must be a positive whole number, not '{v}'")
+        return int(v)
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(4, n))
+
+
+def split_units(c_text: str, n: int) -> list[str] | None:
+    """The generated functions of c_text spread over n translation units (compiled
+    at once, then linked), or None to build it as one.  The C text marks each
+    function (dcc.codegen_c.emit.UNIT_MARK) and the tables and main after them
+    (MAIN_MARK); every unit gets the text before the first function (prelude, types,
+    prototypes) and compiles with DCC_SPLIT, which makes the functions extern with
+    hidden visibility instead of static; the first also gets main.  Functions go to
+    the least loaded unit, largest first (by lines): deterministic for a given n.
+    The arithmetic is the same C: the results are the same bits."""
+    from dcc.codegen_c.emit import MAIN_MARK, UNIT_MARK
+    if n < 2 or c_text.count("\n") < SPLIT_MIN_LINES or MAIN_MARK not in c_text:
+        return None
+    body, tail = c_text.split(MAIN_MARK + "\n", 1)
+    head, *funcs = body.split(UNIT_MARK + "\n")
+    if len(funcs) < 2:
+        return None
+    n = min(n, len(funcs))
+    load = [head.count("\n")] * n
+    load[0] += tail.count("\n")
+    bins: list[list[int]] = [[] for _ in range(n)]
+    for i in sorted(range(len(funcs)), key=lambda i: (-funcs[i].count("\n"), i)):
+        k = min(range(n), key=lambda k: (load[k], k))
+        bins[k].append(i)
+        load[k] += funcs[i].count("\n")
+    units = []
+    for k, b in enumerate(bins):
+        text = "#define DCC_SPLIT 1\n" + head + "".join(funcs[i] for i in sorted(b))
+        units.append(text + (tail if k == 0 else ""))
+    return units
 
 
 def _install(src: Path, out: Path) -> None:

@@ -208,6 +208,7 @@ class FuncEmitter:
     ctypes: dict[str, tuple[str, int]] = field(default_factory=dict)   # name -> (C type, array length or 0)
     uses: dict[ir.Temp, int] | None = None       # use counts over the whole function (chunking)
     chunks: list[str] | None = None              # chunk functions made while emitting (C text)
+    protos: list[str] = field(default_factory=list)  # their prototypes
     params: dict[ir.Temp, str] = field(default_factory=dict)   # the function's parameters, C types
 
     def declare(self, t: ir.Temp, ctype_: str, n: int = 0) -> str:
@@ -302,8 +303,9 @@ class FuncEmitter:
             call.append(arr)
             decls.append(C.Line(f"{ty} {arr}[{len(names)}];"))
         body = [C.Line("(void)G;"), C.Line("(void)X;")] + sub.temp_decls() + stmts
-        sig = f"static __attribute__((noinline)) void {name}({', '.join(params)})"
+        sig = f"DCC_FN __attribute__((noinline)) void {name}({', '.join(params)})"
         self.chunks.append(C.print_func(C.Func(sig, C.Block(tuple(body)))))
+        self.protos.append(sig + ";")
         return [C.Block(tuple(decls) + (C.Line(f"{name}({', '.join(call)});"),) + tuple(after))]
 
     def _param(self, t: ir.Temp) -> str:
@@ -618,25 +620,25 @@ def _params(f: ir.Func) -> str:
 def _signatures(mod: ir.Module) -> dict[str, tuple[str, str]]:
     """name -> (emitter kind, C signature) of each generated function."""
     sigs = {
-        "input_defaults": ("plain", "static void dcc_input_defaults(dcc_globals_t *G, dcc_ctx *X)"),
-        "global_init": ("plain", "static void dcc_global_init(dcc_globals_t *G, dcc_ctx *X)"),
-        "grid": ("grid", "static void dcc_grid(const dcc_globals_t *G, dcc_ctx *X, dcc_int *out)"),
-        "update": ("update", "static int dcc_strand_update(const dcc_globals_t *restrict G, "
+        "input_defaults": ("plain", "DCC_FN void dcc_input_defaults(dcc_globals_t *G, dcc_ctx *X)"),
+        "global_init": ("plain", "DCC_FN void dcc_global_init(dcc_globals_t *G, dcc_ctx *X)"),
+        "grid": ("grid", "DCC_FN void dcc_grid(const dcc_globals_t *G, dcc_ctx *X, dcc_int *out)"),
+        "update": ("update", "DCC_FN int dcc_strand_update(const dcc_globals_t *restrict G, "
                              "dcc_strand_t *restrict self, dcc_ctx *X)"),
-        "stabilize": ("plain", "static void dcc_strand_stabilize(const dcc_globals_t *restrict G, "
+        "stabilize": ("plain", "DCC_FN void dcc_strand_stabilize(const dcc_globals_t *restrict G, "
                                "dcc_strand_t *restrict self, dcc_ctx *X)"),
-        "global_update": ("global", "static void dcc_global_update(dcc_globals_t *G, dcc_ctx *X)"),
-        "global_start": ("global", "static void dcc_global_start(dcc_globals_t *G, dcc_ctx *X)"),
+        "global_update": ("global", "DCC_FN void dcc_global_update(dcc_globals_t *G, dcc_ctx *X)"),
+        "global_start": ("global", "DCC_FN void dcc_global_start(dcc_globals_t *G, dcc_ctx *X)"),
     }
     for f in mod.funcs:
         if f.name in ("strand_init", "strand_new"):
-            sigs[f.name] = ("plain", f"static void dcc_{f.name}(const dcc_globals_t *G, dcc_strand_t *self, "
+            sigs[f.name] = ("plain", f"DCC_FN void dcc_{f.name}(const dcc_globals_t *G, dcc_strand_t *self, "
                                      f"dcc_ctx *X{_params(f)})")
         elif f.name.startswith("fn:"):
             # an outlined user function (dcc.highir.from_ast.plan_outlining); kept out
             # of line so that each of its call sites costs the C compiler a call only
             out = ctype(f.body[-1].values[0].ty) if f.body and isinstance(f.body[-1], ir.Return) else "dcc_real"
-            sigs[f.name] = ("grid", f"static __attribute__((noinline)) void {func_cname(f.name)}"
+            sigs[f.name] = ("grid", f"DCC_FN __attribute__((noinline)) void {func_cname(f.name)}"
                                     f"(const dcc_globals_t *restrict G, dcc_ctx *X{_params(f)}, "
                                     f"{out} *restrict out)")
     return sigs
@@ -648,7 +650,10 @@ def func_cname(name: str) -> str:
 
 
 PRELUDE = [
-    '#include "dcc/runtime.h"', "#include <math.h>", "#include <stdbool.h>",
+    '#include "dcc/runtime.h"',
+    "/* compiled as one translation unit, or split in several (DCC_SPLIT) */",
+    "#ifdef DCC_SPLIT", '#define DCC_FN __attribute__((visibility("hidden")))', "#else",
+    "#define DCC_FN static", "#endif", "#include <math.h>", "#include <stdbool.h>",
     "#include <stddef.h>", "#include <stdlib.h>", "#include <string.h>", "",
     "#ifdef DCC_DOUBLE", "#define DCC_MATH(fn) fn", "#else", "#define DCC_MATH(fn) fn##f", "#endif",
     *VECTOR_PRELUDE,
@@ -684,8 +689,10 @@ def emit_module(mod: ir.Module, source_name: str, with_main: bool = True) -> str
     sigs = _signatures(mod)
     defined = [f for f in mod.funcs if f.name in sigs]
     parts += [sigs[f.name][1] + ";" for f in defined]
+    protos_at = len(parts)
     parts.append("")
     chunks: list[str] = []
+    protos: list[str] = []
     for f in defined:
         kind, sig = sigs[f.name]
         uses: dict[ir.Temp, int] = {}
@@ -693,10 +700,11 @@ def emit_module(mod: ir.Module, source_name: str, with_main: bool = True) -> str
             for a in ir.uses(st):
                 uses[a] = uses.get(a, 0) + 1
         first = len(chunks)
-        fe = FuncEmitter(kind, uses=uses, chunks=chunks,
+        fe = FuncEmitter(kind, uses=uses, chunks=chunks, protos=protos,
                          params={p: ctype(p.ty) for p in f.params})
         stmts = fe.body(f.body)
         for c in chunks[first:]:
+            parts.append(UNIT_MARK)
             parts.append(c)
             parts.append("")
         if kind == "update":
@@ -705,10 +713,21 @@ def emit_module(mod: ir.Module, source_name: str, with_main: bool = True) -> str
         unused = ["(void)G;", "(void)X;"] + (["(void)self;"] if "self" in sig else []) \
             + (["(void)out;"] if "out" in sig else [])
         unused += [f"(void)t{p.id};" for p in f.params]
+        parts.append(UNIT_MARK)
         parts.append(C.print_func(C.Func(sig, C.Block(tuple(C.Line(u) for u in unused) + tuple(body)))))
         parts.append("")
+    parts[protos_at:protos_at] = protos
+    parts.append(MAIN_MARK)
     parts.append(_main(mod, source_name, with_main))
     return "\n".join(parts) + "\n"
+
+
+# Every generated function is preceded by UNIT_MARK and the rest (the program's
+# tables and main) by MAIN_MARK: dcc.codegen_c.build may compile the functions of a
+# large program as several translation units at once (DCC_SPLIT, see split_units).
+# The text itself is one valid translation unit, where every function is static.
+UNIT_MARK = "/* dcc: unit */"
+MAIN_MARK = "/* dcc: main */"
 
 
 def _cname(n: str) -> str:

@@ -39,8 +39,8 @@ def sanitizer_findings(stderr: str) -> list[str]:
     return [f for f in SANITIZER_REPORTS if f in stderr]
 
 
-def dcc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dcc", *map(str, args)], cwd=cwd or ROOT,
+def dcc(*args: str, cwd: Path | None = None, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dcc", *map(str, args)], cwd=cwd or ROOT, env=env,
                           capture_output=True, text=True, timeout=300, check=False)
 
 

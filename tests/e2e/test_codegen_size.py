@@ -14,11 +14,14 @@
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 
 import nrrd
 import numpy as np
 
+from dcc.codegen_c.build import SPLIT_MIN_LINES, split_units
 from dcc.codegen_c.emit import CHUNK_MIN
 from dcc.data import synth
 from tests.e2e.conftest import ROOT, dcc
@@ -51,7 +54,7 @@ def test_long_straight_line_code_is_chunked_and_exact(tmp_path):
     r = dcc(tmp_path / "p.diderot", "-o", tmp_path / "p", "--double", "--emit-c", tmp_path / "p.c")
     assert r.returncode == 0, r.stderr
     c = (tmp_path / "p.c").read_text()
-    assert c.count("static __attribute__((noinline)) void dcc_chunk") >= 2
+    assert len(re.findall(r"^DCC_FN __attribute__\(\(noinline\)\) void dcc_chunk\d+\(.*\)$", c, re.M)) >= 2
     include = str(ROOT / "runtime" / "include")
     w = subprocess.run(["cc", "-std=c11", "-O1", "-Wall", "-Wextra", "-Wno-psabi", "-Werror", "-DDCC_DOUBLE",
                         "-I", include, "-c", str(tmp_path / "p.c"), "-o", str(tmp_path / "p.o")],
@@ -64,6 +67,42 @@ def test_long_straight_line_code_is_chunked_and_exact(tmp_path):
     want = recurrence_numpy(0.3, -0.7, STEPS)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
     assert np.ptp(want) > 1e-6            # the strands computed different values (1e6 x the tolerance)
+
+
+def test_split_build_compiles_each_unit_cleanly_and_computes_the_same_bits(tmp_path):
+    """A large program's functions are compiled as several translation units at once
+    (DCC_BUILD_JOBS, dcc.codegen_c.build.split_units): each unit compiles warning-free
+    on its own, and the executable computes what the one-unit build and numpy compute."""
+    (tmp_path / "p.diderot").write_text(recurrence_program(STEPS))
+    outs = {}
+    for jobs in ("1", "3"):
+        d = tmp_path / f"j{jobs}"
+        d.mkdir()
+        r = dcc(tmp_path / "p.diderot", "-o", d / "p", "--double", "--emit-c", d / "p.c", "--no-cache",
+                env={**os.environ, "DCC_BUILD_JOBS": jobs})
+        assert r.returncode == 0, r.stderr
+        run = subprocess.run([str(d / "p"), "-a", "0.3", "-b", "-0.7", "-o", "r.nrrd"], cwd=d,
+                             capture_output=True, text=True, timeout=60, check=False)
+        assert run.returncode == 0, run.stderr
+        outs[jobs] = nrrd.read(str(d / "r.nrrd"))[0].reshape(4)
+    c = (tmp_path / "j3" / "p.c").read_text()
+    assert c == (tmp_path / "j1" / "p.c").read_text()      # the C text does not depend on the jobs
+    assert c.count("\n") >= SPLIT_MIN_LINES
+    units = split_units(c, 3)
+    assert units is not None and len(units) == 3
+    # every function is defined in exactly one unit, main in the first only
+    defs = re.findall(r"^DCC_FN .*\)$", c, re.M)
+    assert defs and all(sum(u.count(x + "\n{") for u in units) == 1 for x in defs)
+    assert [u.count("int main(") for u in units] == [1, 0, 0]
+    include = str(ROOT / "runtime" / "include")
+    for k, u in enumerate(units):
+        (tmp_path / f"u{k}.c").write_text(u)
+        w = subprocess.run(["cc", "-std=c11", "-O1", "-Wall", "-Wextra", "-Wno-psabi", "-Werror", "-DDCC_DOUBLE",
+                            "-I", include, "-c", str(tmp_path / f"u{k}.c"), "-o", str(tmp_path / f"u{k}.o")],
+                           capture_output=True, text=True, check=False)
+        assert w.returncode == 0, w.stderr[:3000]
+    assert outs["1"].tobytes() == outs["3"].tobytes()
+    np.testing.assert_allclose(outs["3"], recurrence_numpy(0.3, -0.7, STEPS), rtol=1e-12, atol=1e-12)
 
 
 SYM_PROGRAM = """

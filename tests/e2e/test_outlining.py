@@ -88,7 +88,7 @@ def test_outlined_functions_compute_the_analytic_values(tmp_path):
     for f in ("hess", "mag", "above", "side"):
         assert f"void dcc_fn_{f}(" in c, f
     assert "dcc_fn_twice" not in c and "dcc_fn_grad" not in c
-    update = c[c.index("dcc_ctx *X)\n{", c.index("static int dcc_strand_update(const", c.index("dcc_fn_side(") + 1)):]
+    update = c[c.index("dcc_ctx *X)\n{", c.index("DCC_FN int dcc_strand_update(const", c.index("dcc_fn_side(") + 1)):]
     update = update[:update.index("\n}\n")]
     assert update.count("dcc_fn_hess(G, X") == 2          # hess(p0) three times: one call
     outs = ["h0", "h1", "m", "sd", "g", "t"]
