@@ -213,8 +213,9 @@ def split_units(c_text: str, n: int) -> list[str] | None:
     function (dcc.codegen_c.emit.UNIT_MARK) and the tables and main after them
     (MAIN_MARK); every unit gets the text before the first function (prelude, types,
     prototypes) and compiles with DCC_SPLIT, which makes the functions extern with
-    hidden visibility instead of static; the first also gets main.  Functions go to
-    the least loaded unit, largest first (by lines): deterministic for a given n.
+    hidden visibility instead of static; the first also gets main and the strand
+    update.  The other functions go to the least loaded unit, largest first (by
+    lines): deterministic for a given n.
     The arithmetic is the same C: the results are the same bits."""
     from dcc.codegen_c.emit import MAIN_MARK, UNIT_MARK
     if n < 2 or c_text.count("\n") < SPLIT_MIN_LINES or MAIN_MARK not in c_text:
@@ -227,8 +228,12 @@ def split_units(c_text: str, n: int) -> list[str] | None:
     load = [head.count("\n")] * n
     load[0] += tail.count("\n")
     bins: list[list[int]] = [[] for _ in range(n)]
-    for i in sorted(range(len(funcs)), key=lambda i: (-funcs[i].count("\n"), i)):
-        k = min(range(n), key=lambda k: (load[k], k))
+    # the strand update stays with the scheduler loop that calls it (main's unit),
+    # which may inline it: its state then stays in registers across the steps
+    update = [i for i, f in enumerate(funcs) if f.startswith("DCC_FN int dcc_strand_update(")]
+    for i in update + sorted((i for i in range(len(funcs)) if i not in update),
+                             key=lambda i: (-funcs[i].count("\n"), i)):
+        k = 0 if i in update else min(range(n), key=lambda k: (load[k], k))
         bins[k].append(i)
         load[k] += funcs[i].count("\n")
     units = []

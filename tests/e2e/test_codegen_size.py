@@ -94,6 +94,8 @@ def test_split_build_compiles_each_unit_cleanly_and_computes_the_same_bits(tmp_p
     defs = re.findall(r"^DCC_FN .*\)$", c, re.M)
     assert defs and all(sum(u.count(x + "\n{") for u in units) == 1 for x in defs)
     assert [u.count("int main(") for u in units] == [1, 0, 0]
+    assert [u.count("int dcc_strand_update(const dcc_globals_t *restrict G, dcc_strand_t *restrict self, "
+                    "dcc_ctx *X)\n{") for u in units] == [1, 0, 0]
     include = str(ROOT / "runtime" / "include")
     for k, u in enumerate(units):
         (tmp_path / f"u{k}.c").write_text(u)
