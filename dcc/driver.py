@@ -11,6 +11,7 @@ diagnostics; a compiler bug exits 2.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -290,6 +291,10 @@ def parse_args(argv: list[str]) -> Options:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     opts = parse_args(argv)
+    # a compilation allocates millions of small objects and few cycles: collecting
+    # the youngest generation every 100k allocations instead of 700 saves 7% of the
+    # Python phases of the largest programs (bench/bench_compile.py)
+    gc.set_threshold(100_000, 50, 100)
     timings: dict[str, float] = {}
     try:
         res = compile_program(opts, timings)
