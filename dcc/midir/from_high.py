@@ -23,7 +23,7 @@ Field-, kernel- and image-valued Lets that remain are dead and dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from functools import cache
 from itertools import product
 
 from dcc import ein as E
@@ -285,7 +285,7 @@ def _params_used(t: E.Term) -> set[int]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def _sep_sum(shape: tuple[int, ...], d: int, s: int) -> E.Ein:
     """λ(V, w0..w_{d-1})⟨Σ_{i_{d-1}} w_{d-1}[i] … Σ_{i0} w0[i0] V[α, i0, …]⟩_α, x innermost."""
     na = len(shape)

@@ -54,7 +54,7 @@ def test_long_straight_line_code_is_chunked_and_exact(tmp_path):
     r = dcc(tmp_path / "p.diderot", "-o", tmp_path / "p", "--double", "--emit-c", tmp_path / "p.c")
     assert r.returncode == 0, r.stderr
     c = (tmp_path / "p.c").read_text()
-    assert len(re.findall(r"^DCC_FN __attribute__\(\(noinline\)\) void dcc_chunk\d+\(.*\)$", c, re.M)) >= 2
+    assert len(re.findall(r"^DCC_FN __attribute__\(\(noinline\)\) void dcc_chunk\d+\(.*\)$", c, re.MULTILINE)) >= 2
     include = str(ROOT / "runtime" / "include")
     w = subprocess.run(["cc", "-std=c11", "-O1", "-Wall", "-Wextra", "-Wno-psabi", "-Werror", "-DDCC_DOUBLE",
                         "-I", include, "-c", str(tmp_path / "p.c"), "-o", str(tmp_path / "p.o")],
@@ -91,7 +91,7 @@ def test_split_build_compiles_each_unit_cleanly_and_computes_the_same_bits(tmp_p
     units = split_units(c, 3)
     assert units is not None and len(units) == 3
     # every function is defined in exactly one unit, main in the first only
-    defs = re.findall(r"^DCC_FN .*\)$", c, re.M)
+    defs = re.findall(r"^DCC_FN .*\)$", c, re.MULTILINE)
     assert defs and all(sum(u.count(x + "\n{") for u in units) == 1 for x in defs)
     assert [u.count("int main(") for u in units] == [1, 0, 0]
     assert [u.count("int dcc_strand_update(const dcc_globals_t *restrict G, dcc_strand_t *restrict self, "
