@@ -739,15 +739,18 @@ ARG_KIND = {BoolTy: "DCC_ARG_BOOL", IntTy: "DCC_ARG_INT", StringTy: "DCC_ARG_STR
 
 def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
     img_defaults: dict[str, str] = mod.info.get("image_defaults", {})
+    seq_defaults: dict[str, tuple] = mod.info.get("seq_defaults", {})
     loads = [(_cname(i.slot.name), i.slot.ty, i.slot.name in img_defaults, i)
              for i in mod.inputs if isinstance(i.slot.ty, ImageTy) or is_dynseq(i.slot.ty)]
     table = []
     for inp in mod.inputs:
         n, ty = _cname(inp.slot.name), inp.slot.ty
         if isinstance(ty, ImageTy) or is_dynseq(ty):
-            has = 1 if inp.slot.name in img_defaults else 0
+            lit = seq_defaults.get(inp.slot.name)
+            has = 1 if inp.slot.name in img_defaults or lit is not None else 0
+            text = c_string(_seq_text(lit, ty)) if lit is not None else "NULL"
             table.append(f'        {{"{inp.slot.name}", {c_string(inp.desc)}, {c_string(inp.type_text)}, '
-                         f"DCC_ARG_FILE, 1, {has}, &G->in_{n}_path, 0}},")
+                         f"DCC_ARG_FILE, 1, {has}, &G->in_{n}_path, 0, {text}}},")
             continue
         shape = shape_of(ty)
         count = math.prod(shape) if shape else 1
@@ -756,7 +759,7 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         if isinstance(ty, BoolTy):
             dest = f"&G->in_{n}_b"
         table.append(f'        {{"{inp.slot.name}", {c_string(inp.desc)}, {c_string(inp.type_text)}, '
-                     f"{kind}, {count}, {int(inp.has_default)}, {dest}, 0}},")
+                     f"{kind}, {count}, {int(inp.has_default)}, {dest}, 0, NULL}},")
     bool_inputs = [inp for inp in mod.inputs if isinstance(inp.slot.ty, BoolTy)]
     outputs = [st for st in mod.state if st.output]
     collection = mod.kind == "collection"
@@ -767,14 +770,15 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
     repl = {
         "SOURCE": c_string(source_name),
         "NINPUTS": str(max(1, len(table))),
-        "INPUT_TABLE": "\n".join(table) if table else '        {NULL, NULL, NULL, DCC_ARG_INT, 0, 0, NULL, 0},',
+        "INPUT_TABLE": "\n".join(table) if table else '        {NULL, NULL, NULL, DCC_ARG_INT, 0, 0, NULL, 0, NULL},',
         "NINPUTS_REAL": str(len(table)),
         "BOOL_PRE": "\n".join(f"    G->in_{_cname(i.slot.name)}_b = G->in_{_cname(i.slot.name)};" for i in bool_inputs),
         "BOOL_POST": "\n".join(f"    G->in_{_cname(i.slot.name)} = G->in_{_cname(i.slot.name)}_b != 0;" for i in bool_inputs),
         "IMAGE_DEFAULTS": "\n".join(f"    G->in_{n}_path = {c_string(img_defaults[inp.slot.name])};"
                                     for n, _, has, inp in loads if has),
         "IMAGE_LOADS": "\n".join(_image_load(n, ty) for n, ty, _, _ in loads if isinstance(ty, ImageTy)),
-        "SEQ_LOADS": "\n".join(_seq_load(n, ty) for n, ty, _, _ in loads if is_dynseq(ty)),
+        "SEQ_LOADS": "\n".join(_seq_load(n, ty, seq_defaults.get(inp.slot.name))
+                               for n, ty, _, inp in loads if is_dynseq(ty)),
         "IMAGE_FREES": "\n".join(f"    dcc_{'image' if isinstance(ty, ImageTy) else 'seq'}_free(&G->in_{n});"
                                  for n, ty, _, _ in loads),
         "NOUTPUTS": str(len(outputs)),
@@ -835,12 +839,45 @@ def _image_load(n: str, ty: ImageTy) -> str:
             f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        rc = 1;\n        goto done;\n    }}")
 
 
-def _seq_load(n: str, ty: SeqTy) -> str:
+def _seq_load(n: str, ty: SeqTy, lit: tuple | None = None) -> str:
+    """Loading a dynamic-sequence input from its file, or (no file given) from its
+    literal default's values."""
     shape = shape_of(ty.elem)
     ncomp = math.prod(shape) if shape else 1
     kind = "DCC_SEQ_REAL" if isinstance(ty.elem, TensorTy) else "DCC_SEQ_INT"
-    return (f"    if (dcc_seq_load(&G->in_{n}, \"{n}\", G->in_{n}_path, {ncomp}, {kind}, err, sizeof err) != 0) {{\n"
+    load = f"dcc_seq_load(&G->in_{n}, \"{n}\", G->in_{n}_path, {ncomp}, {kind}, err, sizeof err)"
+    pre = ""
+    if lit is not None:
+        cty = "dcc_real" if kind == "DCC_SEQ_REAL" else "dcc_int"
+        vals = [real_lit(v) if kind == "DCC_SEQ_REAL" else str(int(v)) for v in lit]
+        data = "NULL"
+        if vals:
+            pre = f"    static const {cty} dcc_default_{n}[{len(vals)}] = {{{', '.join(vals)}}};\n"
+            data = f"dcc_default_{n}"
+        load = (f"(G->in_{n}_path ? {load}\n         : dcc_seq_from_memory(&G->in_{n}, \"{n}\", "
+                f"{len(vals) // ncomp}, {ncomp}, {kind}, {data}, err, sizeof err))")
+    return (f"{pre}    if ({load} != 0) {{\n"
             f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        rc = 1;\n        goto done;\n    }}")
+
+
+def _seq_text(values: tuple, ty: SeqTy) -> str:
+    """A literal default as the usage text shows it: {1, 2.5}, {[1, 0, 0]}, {true}."""
+    shape = shape_of(ty.elem)
+    ncomp = math.prod(shape) if shape else 1
+
+    def one(v: object) -> str:
+        if isinstance(ty.elem, BoolTy):
+            return "true" if v else "false"
+        if isinstance(v, float):
+            return repr(v).removesuffix(".0") if v.is_integer() and abs(v) < 1e16 else repr(v)
+        return str(v)
+
+    def elem(vs: tuple, shp: tuple) -> str:
+        if not shp:
+            return one(vs[0])
+        k = len(vs) // shp[0]
+        return "[" + ", ".join(elem(vs[i * k:(i + 1) * k], shp[1:]) for i in range(shp[0])) + "]"
+    return "{" + ", ".join(elem(values[i:i + ncomp], shape) for i in range(0, len(values), ncomp)) + "}"
 
 
 def _init_call(niters: int) -> str:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dcc import ir
-from dcc.codegen_c.emit import _cname, c_string, is_dynseq
+from dcc.codegen_c.emit import _cname, c_string, is_dynseq, real_lit
 from dcc.lowir.from_mid import scalar_of, shape_of
 from dcc.types import BoolTy, ImageTy, IntTy, SeqTy, StringTy, TensorTy
 
@@ -77,6 +77,7 @@ class _Inputs:
     def __init__(self, mod: ir.Module, ns: str):
         self.mod, self.ns = mod, ns
         self.img_defaults: dict[str, str] = mod.info.get("image_defaults", {})
+        self.seq_defaults: dict[str, tuple] = mod.info.get("seq_defaults", {})
         self.decls: list[str] = []
         self.funcs: list[str] = []
         self.defaults: list[str] = []
@@ -159,6 +160,18 @@ class _Inputs:
                           f"    if ({load} != 0)\n        return dcc_lib_fail(w, \"%s\", err);\n{store}}}\n")
         self.funcs.append(f"{mem_sig}\n{{\n    {var}\n    char err[1024];\n    w->err[0] = 0;\n"
                           f"    if ({mem} != 0)\n        return dcc_lib_fail(w, \"%s\", err);\n{store}}}\n")
+        lit = self.seq_defaults.get(inp.slot.name)
+        if lit is not None:      # a literal default: used unless the input is set
+            cty = "dcc_real" if kind == "DCC_SEQ_REAL" else "dcc_int"
+            vals = [real_lit(v) if kind == "DCC_SEQ_REAL" else str(int(v)) for v in lit]
+            table = (f"        static const {cty} vals[{len(vals)}] = {{{', '.join(vals)}}};\n"
+                     if vals else "")
+            mem = (f"dcc_seq_from_memory(&img, {name}, {len(vals) // ncomp}, {ncomp}, {kind}, "
+                   f"{'vals' if vals else 'NULL'}, err, sizeof err)")
+            self.loads.append(
+                f"    if (!w->loaded[{k}]) {{\n{table}        {var}\n        if ({mem} != 0)\n"
+                f"            return dcc_lib_fail(w, \"%s\", err);\n"
+                f"        {field} = img;\n        w->loaded[{k}] = w->is_set[{k}] = 1;\n    }}")
         if inp.slot.name in self.img_defaults:
             self.defaults.append(f"    {field}_path = {c_string(self.img_defaults[inp.slot.name])};")
             self.loads.append(

@@ -56,6 +56,30 @@ CHECKED_INT_OPS = frozenset({"iadd", "isub", "imul", "idiv", "imod", "ineg", "ia
 BSP_PROPS = frozenset({"NewStrands", "StrandCommunication", "GlobalUpdate", "GlobalReduce", "NeedsBSP"})
 
 
+def literal_values(e: A.Expr) -> tuple | None:
+    """The values of a constant sequence literal (a dynamic-sequence input's default,
+    `{1.0, -2.5}`, `{[1, 2, 3], -[0, 0, 1]}`, `{true}`, `{}`), flattened element by
+    element, each element's components in C order (bool as 0/1): the layout of a
+    sequence's data (runtime.h, dcc_seq); None when it is not made of literals."""
+    match e:
+        case A.IntLit(value=v) | A.BoolLit(value=v):
+            return (int(v),)
+        case A.RealLit(value=v):
+            return (float(v),)
+        case A.Prim(op="int2real", args=(x,)):
+            vs = literal_values(x)
+            return None if vs is None else tuple(float(v) for v in vs)
+        case A.Prim(op="neg", args=(x,)):
+            vs = literal_values(x)
+            return None if vs is None else tuple(-v for v in vs)
+        case A.Prim(op="seq_to_dyn", args=(x,)):
+            return literal_values(x)
+        case A.TensorCons(elems=es) | A.SeqCons(elems=es):
+            parts = [literal_values(x) for x in es]
+            return None if any(p is None for p in parts) else tuple(v for p in parts for v in p)
+    return None
+
+
 def unsupported(span: Span, what: str) -> CompileError:
     return CompileError(Diagnostic(span, f"{what} is not supported by dcc's back end yet", "error", "E900"))
 
@@ -639,6 +663,7 @@ class Translator:
         p = self.prog
         infos: list[ir.InputInfo] = []
         image_defaults: dict[str, str] = {}
+        seq_defaults: dict[str, tuple] = {}     # dynamic-sequence input -> its literal default's values
         defaults = ir.Builder(self.counter)
         dctx = Ctx({}, {})
         for d in p.decls:
@@ -650,8 +675,12 @@ class Translator:
                     if has_def and isinstance(d.ty, ImageTy | SeqTy) and isinstance(d.default, A.LoadImage):
                         image_defaults[d.name] = d.default.path
                     elif has_def and isinstance(d.ty, SeqTy) and d.ty.n is None:
-                        raise unsupported(d.default.span, "a dynamic-sequence input's default other than "
-                                                          "a file (load_sequence(\"f.nrrd\"))")
+                        values = literal_values(d.default)
+                        if values is None:
+                            raise unsupported(d.default.span, "a dynamic-sequence input's default other "
+                                                              "than a file (load_sequence(\"f.nrrd\")) or "
+                                                              "a sequence of literals ({1.0, -2.5})")
+                        seq_defaults[d.name] = values
                     elif has_def:
                         self.write_slot(slot, self.expr(d.default, defaults, dctx), defaults, dctx)
                     infos.append(ir.InputInfo(slot, d.desc or "", has_def, str(d.ty)))
@@ -697,6 +726,7 @@ class Translator:
                         tuple(self.globals.values()), states + extra, tuple(funcs),
                         init.kind, tuple(i.var for i in init.iters), self.counter[0])
         mod.info["image_defaults"] = image_defaults
+        mod.info["seq_defaults"] = seq_defaults
         # strand methods that make dynamic sequences run in supersteps: the runtime frees
         # the sequences no state holds any more after each one (runtime/src/dseq.c)
         makes_seqs = any(isinstance(s, ir.Let) and s.op in DSEQ_OPS for f in funcs

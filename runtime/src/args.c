@@ -301,6 +301,10 @@ static int set_run_opt(const parser *P, int *i, opt_kind kind)
 
 static void print_values(FILE *f, const dcc_arg *a)
 {
+  if (a->default_text) {
+    fputs(a->default_text, f);
+    return;
+  }
   for (int k = 0; k < (a->count > 0 ? a->count : 1); k++) {
     if (k > 0)
       fputc(' ', f);

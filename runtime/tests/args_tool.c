@@ -34,15 +34,15 @@ int main(int argc, char **argv)
   int32_t flag = 0;
   const char *label = "abc", *vol = NULL;
   dcc_arg inputs[9] = {
-    {"niter", "number of iterations", "int", DCC_ARG_INT, 1, 1, &niter, 0},
-    {"eps", "step size", "real", DCC_ARG_REAL, 1, 1, &eps, 0},
-    {"pos", "start position", "vec3", DCC_ARG_REAL, 3, 1, pos, 0},
-    {"flag", "enable the flag", "bool", DCC_ARG_BOOL, 1, 1, &flag, 0},
-    {"label", "a label", "string", DCC_ARG_STRING, 1, 1, &label, 0},
-    {"vol", "input volume", "image(3)[]", DCC_ARG_FILE, 1, 0, &vol, 0},
-    {"iso", "isovalue to extract", "real", DCC_ARG_REAL, 1, 0, &iso, 0},
-    {"n", "shadowing n", "int", DCC_ARG_INT, 1, 1, &n, 0},
-    {"l", "shadowing l", "int", DCC_ARG_INT, 1, 1, &l, 0},
+    {"niter", "number of iterations", "int", DCC_ARG_INT, 1, 1, &niter, 0, NULL},
+    {"eps", "step size", "real", DCC_ARG_REAL, 1, 1, &eps, 0, NULL},
+    {"pos", "start position", "vec3", DCC_ARG_REAL, 3, 1, pos, 0, NULL},
+    {"flag", "enable the flag", "bool", DCC_ARG_BOOL, 1, 1, &flag, 0, NULL},
+    {"label", "a label", "string", DCC_ARG_STRING, 1, 1, &label, 0, NULL},
+    {"vol", "input volume", "image(3)[]", DCC_ARG_FILE, 1, 0, &vol, 0, NULL},
+    {"iso", "isovalue to extract", "real", DCC_ARG_REAL, 1, 0, &iso, 0, NULL},
+    {"n", "shadowing n", "int", DCC_ARG_INT, 1, 1, &n, 0, NULL},
+    {"l", "shadowing l", "int", DCC_ARG_INT, 1, 1, &l, 0, NULL},
   };
   int ninputs = strcmp(variant, "shadow") == 0 ? 9 : 7;
   dcc_output_arg outputs[2] = {{"out", "out.nrrd", NULL}, {"b", "b.nrrd", NULL}};

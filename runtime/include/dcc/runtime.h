@@ -145,6 +145,7 @@ typedef struct {
   void *dest;         /* BOOL: int32_t[count]; INT: dcc_int[count] (int32_t, or int64_t with
                          -DDCC_LONG_INT); REAL: dcc_real[count]; STRING/FILE: const char *[count] */
   int is_set;         /* set to 1 by the parser when given on the command line */
+  const char *default_text; /* what the usage text shows as the default (NULL: dest's value) */
 } dcc_arg;
 typedef struct {
   const char *name;   /* output name */
