@@ -94,7 +94,17 @@ class LowBuilder:
         t = self.temp(ty)
         self.stmts.append(ir.Let(t, op, tuple(args), tuple(attrs)))
         self.table[key] = t
+        if op == "rsqrt":
+            self.table[("sqrt_of", t)] = args[0]
         return t
+
+    def _sqrt_arg(self, t: ir.Temp) -> ir.Temp | None:
+        """x when t is sqrt(x) in this scope."""
+        for m in self.table.maps:
+            x = m.get(("sqrt_of", t))
+            if x is not None:
+                return x
+        return None
 
     def fold(self, op: str, args: tuple[ir.Temp, ...]) -> ir.Temp | None:
         c = self.consts
@@ -132,6 +142,16 @@ class LowBuilder:
                 return a                      # min(x, x) = x, NaN too (no self-comparison in C)
             case ("rlt" | "rgt"), (a, b) if a == b:
                 return self.const(BOOL, False)   # x < x is false, NaN too
+            case ("req" | "rne" | "rgt" | "rge" | "rle"), (a, b) if (
+                    self.is_const(b, 0.0) and (x := self._sqrt_arg(a)) is not None):
+                # sqrt(x) compared with 0 is x compared with 0 (IEEE: sqrt(±0) = ±0, the
+                # sqrt of a negative or NaN is NaN, unordered, as the negative is not
+                # > or >= 0 and not == 0), except sqrt(x) <= 0, which is x == 0: the
+                # square root leaves the branch's dependency chain (|∇F| == 0)
+                return self.op(BOOL, "req" if op == "rle" else op, (x, b))
+            case ("rlt" | "rle"), (a, b) if (
+                    self.is_const(a, 0.0) and (x := self._sqrt_arg(b)) is not None):
+                return self.op(BOOL, "rlt" if op == "rlt" else "rle", (a, x))   # 0 < sqrt(x), 0 <= sqrt(x)
             case "select", (_, a, b) if a == b:
                 return a
             case "int2real", (a,) if a in c:
