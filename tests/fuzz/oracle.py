@@ -269,7 +269,15 @@ class Oracle:
             case "trace":
                 return float(np.trace(v(a[0])))
             case "det":
-                return float(np.linalg.det(v(a[0])))
+                m = v(a[0])
+                # the cofactor expansion's products are intermediates too: float rounds
+                # each, so a det that cancels (a rank-1 m) is off by eps times their sum
+                am = np.abs(m)
+                terms = am[0, 0] * am[1, 1] + am[0, 1] * am[1, 0] if len(m) == 2 else sum(
+                    am[0, i] * am[1, j] * am[2, k] for (i, j, k), _ in _perms3())
+                if np.isfinite(terms):
+                    self.mag = max(self.mag, float(terms))
+                return float(np.linalg.det(m))
             case "inv":
                 m = v(a[0])
                 if not np.all(np.isfinite(m)) or np.linalg.cond(m) > 100:

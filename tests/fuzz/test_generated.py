@@ -14,11 +14,20 @@ from tests.fuzz.run import check_program
 from tests.fuzz.text import program_text
 
 SEEDS = range(30)
+# seeds a campaign flagged, each an oracle tolerance fixed since (the README's table):
+# 100130: det((M•p) ⊗ (p + p)) is 0, float's cofactor products (~1e4) leave 0.05
+FOUND = (100130,)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_generated_program_matches_oracle(tmp_path: Path, seed: int):
     rep = check_program(generate(seed), tmp_path, seed, determinism=seed % 3 == 0)
+    assert not rep.findings, "\n".join(rep.findings[:5])
+
+
+@pytest.mark.parametrize("seed", FOUND)
+def test_campaign_findings_stay_fixed(tmp_path: Path, seed: int):
+    rep = check_program(generate(seed), tmp_path, seed)
     assert not rep.findings, "\n".join(rep.findings[:5])
 
 
