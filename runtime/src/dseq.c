@@ -4,6 +4,7 @@
  * two files of a dynamic-sequence output. */
 #define _POSIX_C_SOURCE 200809L
 #include "dcc/runtime.h"
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,21 +12,36 @@
 const dcc_seq dcc_seq_empty = {0, 1, DCC_SEQ_REAL, NULL, 0};
 
 /* A heap sequence: header, then its data, in one allocation; `next` chains the
- * sequences of one context. */
+ * sequences of one context.
+ *
+ * Appending (s @ e) is amortized O(1) without changing value semantics: an append
+ * makes a buffer (SEQ_BUF) with room to grow, holding its first `used` elements;
+ * appending to a sequence whose n elements are the first n of a buffer writes the
+ * new element in place when n == used (no other sequence has seen position n) and
+ * there is room, and returns a view (SEQ_VIEW: a header of n + 1 elements on the
+ * same data); otherwise it copies into a new buffer.  Every sequence still sees
+ * exactly its elements: a buffer's first `used` elements are never written again.
+ * `used` is claimed with a compare-and-swap (strands on two workers may append to
+ * one shared sequence).  A marked view keeps its buffer. */
 typedef struct seq_obj {
   dcc_seq s;
   struct seq_obj *next;
-  uint32_t cap;       /* a comprehension's accumulator (SEQ_OWN): room for cap elements */
+  uint32_t cap;       /* SEQ_OWN (a comprehension's accumulator) or SEQ_BUF: room for cap elements */
+  _Atomic uint32_t used; /* SEQ_BUF: elements written to data */
+  struct seq_obj *buf;   /* SEQ_VIEW: the buffer whose data this sequence shares */
 } seq_obj;
 
 #define SEQ_HEAP 1u   /* dcc_seq.gc: owned by a heap */
 #define SEQ_MARK 2u   /* reachable (during a collection) */
 #define SEQ_OWN 4u    /* data is a separate allocation (dcc_seq_push) */
+#define SEQ_BUF 8u    /* data (inline) has room for cap elements, `used` written */
+#define SEQ_VIEW 16u  /* data is buf's */
 
 static size_t esize(int kind) { return kind == DCC_SEQ_INT ? sizeof(dcc_int) : sizeof(dcc_real); }
 
-/* room for n elements, or the empty sequence (and an error) when too large or out of memory */
-static dcc_seq *seq_alloc(dcc_ctx *X, uint64_t n, int ncomp, int kind)
+/* n elements with room for cap >= n (a buffer when cap > 0), or NULL (and an error
+ * when too large or out of memory) */
+static seq_obj *obj_alloc(dcc_ctx *X, uint64_t n, uint64_t cap, int ncomp, int kind)
 {
   if (n == 0)
     return NULL;
@@ -33,20 +49,32 @@ static dcc_seq *seq_alloc(dcc_ctx *X, uint64_t n, int ncomp, int kind)
     dcc_fail(X, "a sequence would have %llu elements (at most %u)", (unsigned long long)n, UINT32_MAX - 1);
     return NULL;
   }
-  size_t bytes = (size_t)n * (size_t)ncomp * esize(kind);
-  seq_obj *o = malloc(sizeof *o + bytes);
+  uint64_t room = cap > n ? cap : n;
+  if (room >= UINT32_MAX)
+    room = UINT32_MAX - 1;
+  seq_obj *o = malloc(sizeof *o + (size_t)room * (size_t)ncomp * esize(kind));
   if (!o) {
-    dcc_fail(X, "out of memory for a sequence of %llu elements", (unsigned long long)n);
+    dcc_fail(X, "out of memory for a sequence of %llu elements", (unsigned long long)room);
     return NULL;
   }
   o->s.n = (uint32_t)n;
   o->s.ncomp = ncomp;
   o->s.kind = kind;
   o->s.data = (void *)(o + 1);
-  o->s.gc = SEQ_HEAP;
+  o->s.gc = SEQ_HEAP | (cap ? SEQ_BUF : 0u);
+  o->cap = (uint32_t)room;
+  atomic_init(&o->used, (uint32_t)n);
+  o->buf = NULL;
   o->next = X->seq_heap;
   X->seq_heap = o;
-  return &o->s;
+  return o;
+}
+
+/* room for n elements, or the empty sequence (and an error) when too large or out of memory */
+static dcc_seq *seq_alloc(dcc_ctx *X, uint64_t n, int ncomp, int kind)
+{
+  seq_obj *o = obj_alloc(X, n, 0, ncomp, kind);
+  return o ? &o->s : NULL;
 }
 
 static const dcc_seq *or_empty(const dcc_seq *s) { return s ? s : &dcc_seq_empty; }
@@ -65,13 +93,34 @@ const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, in
 {
   uint32_t n = len(s);
   size_t es = (size_t)ncomp * esize(kind);
-  dcc_seq *r = seq_alloc(X, (uint64_t)n + 1, ncomp, kind);
+  if (n && (s->gc & (SEQ_BUF | SEQ_VIEW))) {
+    seq_obj *b = (s->gc & SEQ_VIEW) ? ((const seq_obj *)(const void *)s)->buf : (seq_obj *)(void *)s;
+    uint32_t expect = n;
+    if (n < b->cap && atomic_compare_exchange_strong(&b->used, &expect, n + 1)) {
+      /* position n is this call's: write it, and return a view of n + 1 elements */
+      memcpy((char *)b->s.data + (size_t)n * es, elem, es);
+      seq_obj *v = malloc(sizeof *v);
+      if (!v) {
+        dcc_fail(X, "out of memory for a sequence");
+        return or_empty(NULL);
+      }
+      v->s = (dcc_seq){n + 1, ncomp, kind, b->s.data, SEQ_HEAP | SEQ_VIEW};
+      v->cap = 0;
+      atomic_init(&v->used, 0);
+      v->buf = b;
+      v->next = X->seq_heap;
+      X->seq_heap = v;
+      return &v->s;
+    }
+  }
+  /* a new buffer with room for half as many again (at least 8) */
+  seq_obj *r = obj_alloc(X, (uint64_t)n + 1, (uint64_t)n + 1 + (n / 2 > 7 ? n / 2 : 7), ncomp, kind);
   if (!r)
     return or_empty(NULL);
   if (n)
-    memcpy(r->data, s->data, (size_t)n * es);
-  memcpy((char *)r->data + (size_t)n * es, elem, es);
-  return r;
+    memcpy(r->s.data, s->data, (size_t)n * es);
+  memcpy((char *)r->s.data + (size_t)n * es, elem, es);
+  return &r->s;
 }
 
 const dcc_seq *dcc_seq_prepend(dcc_ctx *X, const void *elem, const dcc_seq *s, int ncomp, int kind)
@@ -117,6 +166,8 @@ const dcc_seq *dcc_seq_push(dcc_ctx *X, const dcc_seq *acc, const void *elem, in
     }
     o->s = (dcc_seq){0, ncomp, kind, NULL, SEQ_HEAP | SEQ_OWN};
     o->cap = 0;
+    atomic_init(&o->used, 0);
+    o->buf = NULL;
     o->next = X->seq_heap;
     X->seq_heap = o;
   }
@@ -142,8 +193,11 @@ const dcc_seq *dcc_seq_push(dcc_ctx *X, const dcc_seq *acc, const void *elem, in
 
 void dcc_seq_mark(const dcc_seq *s)
 {
-  if (s && (s->gc & SEQ_HEAP))
+  if (s && (s->gc & SEQ_HEAP)) {
     ((dcc_seq *)s)->gc |= SEQ_MARK;
+    if (s->gc & SEQ_VIEW)
+      ((const seq_obj *)(const void *)s)->buf->s.gc |= SEQ_MARK;
+  }
 }
 
 /* Frees the unmarked sequences of a context's list and unmarks the others;

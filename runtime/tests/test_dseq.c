@@ -73,6 +73,43 @@ int main(void)
   CHECK(equal_reals(t, want_t, 3, 2), "a marked sequence survives");
   CHECK(dcc_seq_sweep(&X.seq_heap) == 0 && X.seq_heap == NULL, "unmarked after a sweep: freed by the next");
 
+  /* appends share a buffer: amortized O(1), and every value keeps exactly its elements */
+  {
+    const dcc_seq *v = &dcc_seq_empty;
+    for (dcc_int k = 0; k < 10000; k++)
+      v = dcc_seq_append(&X, v, &k, 1, DCC_SEQ_INT);
+    int fine = dcc_seq_length(v) == 10000;
+    for (dcc_int k = 0; fine && k < 10000; k++)
+      fine = ((const dcc_int *)v->data)[k] == k;
+    CHECK(fine, "10000 appends");
+    /* the heap: 10000 headers, and about log_1.5(10000) buffers (each copied once) */
+    uint64_t objs = dcc_seq_heap_count(X.seq_heap);
+    CHECK(objs < 10000 + 40, "%llu objects for 10000 appends", (unsigned long long)objs);
+    dcc_int a = 7, b = 8, c = 9;
+    const dcc_seq *t1 = dcc_seq_append(&X, v, &a, 1, DCC_SEQ_INT);   /* in place: v is the longest */
+    const dcc_seq *t2 = dcc_seq_append(&X, v, &b, 1, DCC_SEQ_INT);   /* v again: a copy */
+    const dcc_seq *t3 = dcc_seq_append(&X, t1, &c, 1, DCC_SEQ_INT);  /* t1 is the longest: in place */
+    CHECK(t1->data == v->data && t2->data != v->data && t3->data == v->data, "shared where it may be");
+    CHECK(dcc_seq_length(v) == 10000 && dcc_seq_length(t1) == 10001 && dcc_seq_length(t2) == 10001 &&
+          dcc_seq_length(t3) == 10002, "lengths");
+    CHECK(((const dcc_int *)t1->data)[10000] == 7 && ((const dcc_int *)t2->data)[10000] == 8 &&
+          ((const dcc_int *)t3->data)[10001] == 9 && ((const dcc_int *)t3->data)[10000] == 7, "elements");
+    /* a marked view keeps its buffer; the rest goes */
+    dcc_seq_mark(t1);
+    dcc_seq_mark(t2);
+    uint64_t left = dcc_seq_sweep(&X.seq_heap);
+    CHECK(left == 3, "view, its buffer and the copy kept: %llu", (unsigned long long)left);
+    fine = dcc_seq_length(t1) == 10001;
+    for (dcc_int k = 0; fine && k < 10000; k++)
+      fine = ((const dcc_int *)t1->data)[k] == k && ((const dcc_int *)t2->data)[k] == k;
+    CHECK(fine, "the kept sequences are intact");
+    /* position 10001 was claimed by t3 (now collected): appending to t1 copies */
+    const dcc_seq *t4 = dcc_seq_append(&X, t1, &b, 1, DCC_SEQ_INT);
+    CHECK(t4->data != t1->data && ((const dcc_int *)t4->data)[10001] == 8, "claimed position: copy");
+    CHECK(!X.failed, "no error");
+    dcc_seq_heap_free(&X.seq_heap);
+  }
+
   /* an output: sequences of lengths 2, 0, 3 written and read back */
   const dcc_seq *seqs[3] = {dcc_seq_make(&X, 2, 2, DCC_SEQ_REAL, ab), &dcc_seq_empty,
                             dcc_seq_make(&X, 3, 2, DCC_SEQ_REAL, want_t)};

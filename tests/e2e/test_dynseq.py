@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import re
 import subprocess
+from types import SimpleNamespace
 
 import nrrd
 import numpy as np
@@ -359,3 +360,71 @@ def test_print_dynamic_sequences(compile_program, tmp_path) -> None:
         + "{" + ("true" if i > 0 else "false") + ",true} "
         + "{" + real(0.25) + "}\n" for i in range(3))
     assert out == want
+
+
+APPEND = """#version 2.0
+input int count ("appends per strand") = 20000;
+strand S (int i) {
+  output real[] hist = {};
+  output real last = 0;
+  output int len = 0;
+  output real t1 = 0;
+  output real u1 = 0;
+  output real total = 0;
+  int step = 0;
+  update {
+    real[] s = {};
+    foreach (int k in 0..count-1) { s = s @ real(k * (i + 1)); }
+    real[] t = s @ 1.5;          // s is the longest view: in place
+    real[] u = s @ 2.5;          // s again: a copy, t keeps its 1.5
+    last = s[count - 1];
+    len = length(s) + 10 * length(t) + 100 * length(u);
+    t1 = t[count];
+    u1 = u[count];
+    total = sum { x | x in t };
+    hist = hist @ real(step * 10 + i);   // state: grows over the supersteps
+    step += 1;
+    if (step >= 30) { stabilize; }
+  }
+}
+create_array { S(i) | i in 0..3 }
+"""
+
+
+def test_appending_in_a_loop_is_linear_and_keeps_values(tmp_path) -> None:
+    """s = s @ e in a loop writes in place when s is the longest sequence of its buffer
+    (runtime/src/dseq.c): 30 supersteps x 4 strands x 20000 appends peak at a few MiB
+    (copying each time: 1.6 GB per strand and superstep in double).  The values are the
+    loop's, t and u (two appends to the same s) keep their own last elements, and the
+    state sequence built over the supersteps is intact; ASan + UBSan and TSan (2
+    workers) find nothing and give the same bytes."""
+    src = tmp_path / "app.diderot"
+    src.write_text(APPEND)
+    n = 20000
+    outs = {}
+    for flags in ((), ("--sanitize=address,undefined",), ("--sanitize=thread",)):
+        exe = tmp_path / ("app" + "".join(f.split("=")[1][0] for f in flags))
+        r = dcc(src, "-o", exe, "--double", *flags)
+        assert r.returncode == 0, r.stderr
+        tag = len(outs)
+        args = ["-o-hist", f"h{tag}", *[a for o in ("last", "len", "t1", "u1", "total")
+                                         for a in (f"-o-{o}", f"{o}{tag}.nrrd")], "-n", "2"]
+        if not flags:
+            args.append("-v")      # the peak memory line
+        rr = subprocess.run([str(exe), *args], cwd=tmp_path, capture_output=True, text=True,
+                            timeout=600, check=False)
+        assert rr.returncode == 0 and not sanitizer_findings(rr.stderr), rr.stderr[-3000:]
+        if not flags:
+            peak = float(re.search(r"peak memory ([\d.]+) MiB", rr.stderr).group(1))
+            assert peak < 64, rr.stderr
+        outs[flags] = {o: (tmp_path / f"{o}{tag}.nrrd").read_bytes() for o in ("last", "len", "t1", "u1", "total")}
+        outs[flags]["hist"] = [(tmp_path / f"h{tag}-{p}.nrrd").read_bytes() for p in ("len", "data")]
+    assert outs[()] == outs[("--sanitize=address,undefined",)] == outs[("--sanitize=thread",)]
+    read = lambda o: nrrd.read(str(tmp_path / f"{o}0.nrrd"))[0]  # noqa: E731
+    i = np.arange(4)
+    np.testing.assert_array_equal(read("last"), (n - 1) * (i + 1))
+    np.testing.assert_array_equal(read("len"), [n + 10 * (n + 1) + 100 * (n + 1)] * 4)
+    np.testing.assert_array_equal(read("t1"), [1.5] * 4)
+    np.testing.assert_array_equal(read("u1"), [2.5] * 4)
+    np.testing.assert_array_equal(read("total"), (i + 1) * n * (n - 1) / 2 + 1.5)
+    assert split(*seq_output(SimpleNamespace(workdir=tmp_path), "h0")) == [[float(s * 10 + k) for s in range(30)] for k in range(4)]
