@@ -437,64 +437,77 @@ class Lowerer:
         elif len(fv) == 1:
             key = (id(t), env[fv[0]])
         else:
-            key = (id(t), *[env[v] for v in fv])
+            key = (id(t), *map(env.__getitem__, fv))
         hit = self.memo.get(key)
         if hit is None:
-            hit = self.memo[key] = self.term_value(t, env, args, lb)
+            f = _TERM_VALUE.get(t.__class__)
+            if f is None:
+                raise InternalError(f"low: EIN term {type(t).__name__} survived to LowIR")
+            hit = self.memo[key] = f(self, t, env, args, lb)
         return hit
 
-    def term_value(self, t: E.Term, env: dict[int, int], args: list[LV], lb: LowBuilder) -> ir.Temp:
-        def ix(i) -> int:
-            return env[i.i] if isinstance(i, E.V) else i.k
+    # one method per EIN term class, dispatched on the class (_TERM_VALUE)
 
-        rec = lambda x: self.term(x, env, args, lb)
-        ty = self.rty
-        match t:
-            case E.Prod(terms=ts):
-                acc = rec(ts[0])
-                for x in ts[1:]:
-                    acc = lb.op(ty, "rmul", (acc, rec(x)))
-                return acc
-            case E.Add(terms=ts):
-                acc = rec(ts[0])
-                for x in ts[1:]:
-                    acc = lb.op(ty, "radd", (acc, rec(x)))
-                return acc
-            case E.Tensor(p=p, alpha=alpha):
-                return self.arg(args[p].at(tuple(ix(i) for i in alpha)), lb)
-            case E.Const(value=v):
-                return self.rconst(v, lb)
-            case E.Delta(i=i, j=j):
-                return self.rconst(1.0 if ix(i) == ix(j) else 0.0, lb)
-            case E.Epsilon(i=i, j=j, k=k):
-                return self.rconst(_perm_sign((ix(i), ix(j), ix(k))), lb)
-            case E.Eps2(i=i, j=j):
-                a, b = ix(i), ix(j)
-                return self.rconst(0.0 if a == b else (1.0 if (a, b) == (0, 1) else -1.0), lb)
-            case E.Sum(binds=binds, e=body):
-                acc = None
-                for vals in product(*(range(lo, hi + 1) for _, lo, hi in binds)):
-                    env2 = dict(env)
-                    env2.update({v: x for (v, _, _), x in zip(binds, vals)})
-                    val = self.term(body, env2, args, lb)
-                    acc = val if acc is None else lb.op(ty, "radd", (acc, val))
-                return acc if acc is not None else self.rconst(0.0, lb)
-            case E.Neg(e=x):
-                v = rec(x)
-                return self.rconst(0.0, lb) if lb.is_const(v, 0.0) else lb.op(ty, "rneg", (v,))
-            case E.Sub(a=a, b=b):
-                return lb.op(ty, "rsub", (rec(a), rec(b)))
-            case E.Div(a=a, b=b):
-                return lb.op(ty, "rdiv", (rec(a), rec(b)))
-            case E.Op1(fn=fn, e=x):
-                v = rec(x)
-                return lb.op(ty, FN1.get(fn, "rfn"), (v,), () if fn in FN1 else (("fn", fn),))
-            case E.PowInt(e=x, n=n):
-                return self.pow_int(rec(x), n, lb)
-            case E.Clamp(lo=lo, hi=hi, x=x):
-                return lb.op(ty, "rclamp", (rec(lo), rec(hi), rec(x)))
-            case _:
-                raise InternalError(f"low: EIN term {type(t).__name__} survived to LowIR")
+    def _prod(self, t: E.Prod, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        ts, ty, term = t.terms, self.rty, self.term
+        acc = term(ts[0], env, args, lb)
+        for x in ts[1:]:
+            acc = lb.op(ty, "rmul", (acc, term(x, env, args, lb)))
+        return acc
+
+    def _add(self, t: E.Add, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        ts, ty, term = t.terms, self.rty, self.term
+        acc = term(ts[0], env, args, lb)
+        for x in ts[1:]:
+            acc = lb.op(ty, "radd", (acc, term(x, env, args, lb)))
+        return acc
+
+    def _tensor(self, t: E.Tensor, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return self.arg(args[t.p].at(tuple(env[i.i] if isinstance(i, E.V) else i.k for i in t.alpha)), lb)
+
+    def _const(self, t: E.Const, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return self.rconst(t.value, lb)
+
+    def _delta(self, t: E.Delta, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return self.rconst(1.0 if _ix(t.i, env) == _ix(t.j, env) else 0.0, lb)
+
+    def _epsilon(self, t: E.Epsilon, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return self.rconst(_perm_sign((_ix(t.i, env), _ix(t.j, env), _ix(t.k, env))), lb)
+
+    def _eps2(self, t: E.Eps2, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        a, b = _ix(t.i, env), _ix(t.j, env)
+        return self.rconst(0.0 if a == b else (1.0 if (a, b) == (0, 1) else -1.0), lb)
+
+    def _sum(self, t: E.Sum, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        binds, body, ty = t.binds, t.e, self.rty
+        acc = None
+        for vals in product(*(range(lo, hi + 1) for _, lo, hi in binds)):
+            env2 = dict(env)
+            env2.update({v: x for (v, _, _), x in zip(binds, vals)})
+            val = self.term(body, env2, args, lb)
+            acc = val if acc is None else lb.op(ty, "radd", (acc, val))
+        return acc if acc is not None else self.rconst(0.0, lb)
+
+    def _neg(self, t: E.Neg, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        v = self.term(t.e, env, args, lb)
+        return self.rconst(0.0, lb) if lb.is_const(v, 0.0) else lb.op(self.rty, "rneg", (v,))
+
+    def _sub(self, t: E.Sub, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return lb.op(self.rty, "rsub", (self.term(t.a, env, args, lb), self.term(t.b, env, args, lb)))
+
+    def _div(self, t: E.Div, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return lb.op(self.rty, "rdiv", (self.term(t.a, env, args, lb), self.term(t.b, env, args, lb)))
+
+    def _op1(self, t: E.Op1, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        v, fn = self.term(t.e, env, args, lb), t.fn
+        return lb.op(self.rty, FN1.get(fn, "rfn"), (v,), () if fn in FN1 else (("fn", fn),))
+
+    def _powint(self, t: E.PowInt, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return self.pow_int(self.term(t.e, env, args, lb), t.n, lb)
+
+    def _clamp(self, t: E.Clamp, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return lb.op(self.rty, "rclamp", (self.term(t.lo, env, args, lb), self.term(t.hi, env, args, lb),
+                                          self.term(t.x, env, args, lb)))
 
     def pow_int(self, x: ir.Temp, n: int, lb: LowBuilder) -> ir.Temp:
         """x^n by repeated squaring; x^-n = 1/x^n."""
@@ -783,6 +796,18 @@ def _merge(tables: list[dict]) -> dict:
         for k, v in t.items():
             out.setdefault(k, v)
     return out
+
+
+def _ix(i: E.Index, env: dict[int, int]) -> int:
+    return env[i.i] if isinstance(i, E.V) else i.k
+
+
+_TERM_VALUE = {
+    E.Prod: Lowerer._prod, E.Add: Lowerer._add, E.Tensor: Lowerer._tensor, E.Const: Lowerer._const,
+    E.Delta: Lowerer._delta, E.Epsilon: Lowerer._epsilon, E.Eps2: Lowerer._eps2, E.Sum: Lowerer._sum,
+    E.Neg: Lowerer._neg, E.Sub: Lowerer._sub, E.Div: Lowerer._div, E.Op1: Lowerer._op1,
+    E.PowInt: Lowerer._powint, E.Clamp: Lowerer._clamp,
+}
 
 
 def _perm_sign(p: tuple[int, int, int]) -> float:
