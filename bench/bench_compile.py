@@ -6,7 +6,10 @@ built once per machine and compiler flags; their build time is printed first).
 The table gives the wall time of the whole command, the front and middle end
 (parse .. c, Python), the C compiler (build), and the size of the LowIR and of the
 generated C.  Programs whose name contains "appB" or "particles_" (the particle systems)
-are built with --double, as they are run.
+are built with --double, as they are run.  Programs of more than 6000 lines of C are
+compiled as several translation units at once (dcc.codegen_c.build.split_units: as many
+as the CPUs, at most 4, or $DCC_BUILD_JOBS).  A last line sums up: the median, how many
+take at most 5 s and 0.5 s, the slowest.
 
     python3 bench/bench_compile.py [--repeat 1] [programs ...]
 """
@@ -24,6 +27,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from dcc.codegen_c.build import build_jobs  # noqa: E402
 DOUBLE = ("appB", "particles_")
 
 
@@ -55,6 +61,7 @@ def main() -> None:
                             str(Path(td) / "warm"), *([double] if double else [])], check=True,
                            env=dict(os.environ, DCC_CACHE_DIR=str(Path(td) / "cache")))
         print(f"(runtime objects, float and double, with a small program: {time.perf_counter() - t0:.2f} s)")
+        walls: list[tuple[float, str]] = []
         for src in progs:
             runs = [compile_once(src, Path(td)) for _ in range(a.repeat)]
             wall = statistics.median(r[0] for r in runs)
@@ -65,6 +72,13 @@ def main() -> None:
                     if full.is_relative_to(ROOT / "programs") else src.stem)
             print(f"{name:34s} {wall:6.2f}s {py:6.2f}s {ph.get('build', 0):6.2f}s {runs[0][2]:7d} "
                   f"{runs[0][3]:8d}")
+            walls.append((wall, name))
+    if walls:
+        walls.sort()
+        print(f"{len(walls)} programs: median {statistics.median(w for w, _ in walls):.2f} s, "
+              f"{sum(w <= 5 for w, _ in walls)} at most 5 s, {sum(w <= 0.5 for w, _ in walls)} at most 0.5 s; "
+              f"slowest {walls[-1][1]} {walls[-1][0]:.2f} s; {os.cpu_count()} CPUs "
+              f"(C builds: dcc.codegen_c.build.build_jobs() = {build_jobs()})")
 
 
 if __name__ == "__main__":
