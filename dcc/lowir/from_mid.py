@@ -448,19 +448,19 @@ class Lowerer:
 
     # one method per EIN term class, dispatched on the class (_TERM_VALUE)
 
-    def _prod(self, t: E.Prod, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
-        ts, ty, term = t.terms, self.rty, self.term
+    def _chain(self, ts: tuple[E.Term, ...], op: str, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        """((t0 op t1) op t2) ..., left to right."""
+        ty, term = self.rty, self.term
         acc = term(ts[0], env, args, lb)
         for x in ts[1:]:
-            acc = lb.op(ty, "rmul", (acc, term(x, env, args, lb)))
+            acc = lb.op(ty, op, (acc, term(x, env, args, lb)))
         return acc
 
+    def _prod(self, t: E.Prod, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
+        return self._chain(t.terms, "rmul", env, args, lb)
+
     def _add(self, t: E.Add, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
-        ts, ty, term = t.terms, self.rty, self.term
-        acc = term(ts[0], env, args, lb)
-        for x in ts[1:]:
-            acc = lb.op(ty, "radd", (acc, term(x, env, args, lb)))
-        return acc
+        return self._chain(t.terms, "radd", env, args, lb)
 
     def _tensor(self, t: E.Tensor, env: dict, args: list[LV], lb: LowBuilder) -> ir.Temp:
         return self.arg(args[t.p].at(tuple(env[i.i] if isinstance(i, E.V) else i.k for i in t.alpha)), lb)

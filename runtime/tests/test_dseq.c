@@ -19,6 +19,17 @@ static int equal_reals(const dcc_seq *s, const dcc_real *want, uint32_t n, int n
   return 1;
 }
 
+/* the first n elements of the int sequence s are 0, 1, ..., n-1 */
+static int iota_prefix(const dcc_seq *s, dcc_int n)
+{
+  int ok = dcc_seq_length(s) >= n;
+  for (dcc_int k = 0; ok && k < n; k++)
+    ok = ((const dcc_int *)s->data)[k] == k;
+  return ok;
+}
+
+static int is_iota(const dcc_seq *s, dcc_int n) { return dcc_seq_length(s) == n && iota_prefix(s, n); }
+
 int main(void)
 {
   dcc_ctx X;
@@ -55,10 +66,7 @@ int main(void)
   const dcc_seq *acc = &dcc_seq_empty;
   for (dcc_int k = 0; k < 1000; k++)
     acc = dcc_seq_push(&X, acc, &k, 1, DCC_SEQ_INT);
-  int ok = dcc_seq_length(acc) == 1000;
-  for (dcc_int k = 0; ok && k < 1000; k++)
-    ok = ((const dcc_int *)acc->data)[k] == k;
-  CHECK(ok, "push 0..999");
+  CHECK(is_iota(acc, 1000), "push 0..999");
   CHECK(!X.failed, "no error");
 
   /* 6 sequences on the heap (make, append x2, prepend, concat, one push accumulator) */
@@ -78,10 +86,7 @@ int main(void)
     const dcc_seq *v = &dcc_seq_empty;
     for (dcc_int k = 0; k < 10000; k++)
       v = dcc_seq_append(&X, v, &k, 1, DCC_SEQ_INT);
-    int fine = dcc_seq_length(v) == 10000;
-    for (dcc_int k = 0; fine && k < 10000; k++)
-      fine = ((const dcc_int *)v->data)[k] == k;
-    CHECK(fine, "10000 appends");
+    CHECK(is_iota(v, 10000), "10000 appends");
     /* the heap: 10000 headers, and about log_1.5(10000) buffers (each copied once) */
     uint64_t objs = dcc_seq_heap_count(X.seq_heap);
     CHECK(objs < 10000 + 40, "%llu objects for 10000 appends", (unsigned long long)objs);
@@ -99,10 +104,8 @@ int main(void)
     dcc_seq_mark(t2);
     uint64_t left = dcc_seq_sweep(&X.seq_heap);
     CHECK(left == 3, "view, its buffer and the copy kept: %llu", (unsigned long long)left);
-    fine = dcc_seq_length(t1) == 10001;
-    for (dcc_int k = 0; fine && k < 10000; k++)
-      fine = ((const dcc_int *)t1->data)[k] == k && ((const dcc_int *)t2->data)[k] == k;
-    CHECK(fine, "the kept sequences are intact");
+    CHECK(dcc_seq_length(t1) == 10001 && dcc_seq_length(t2) == 10001 && iota_prefix(t1, 10000) &&
+          iota_prefix(t2, 10000), "the kept sequences are intact");   /* (v itself was collected) */
     /* position 10001 was claimed by t3 (now collected): appending to t1 copies */
     const dcc_seq *t4 = dcc_seq_append(&X, t1, &b, 1, DCC_SEQ_INT);
     CHECK(t4->data != t1->data && ((const dcc_int *)t4->data)[10001] == 8, "claimed position: copy");
