@@ -280,10 +280,17 @@ class Oracle:
                 return float(np.linalg.det(m))
             case "inv":
                 m = v(a[0])
+                # rounding moves m's entries by about eps * max(1, mag), so inv(m) moves by
+                # about |inv m|^2 times that: left out when cond(m) or |inv m| max(1, mag)
+                # exceeds 100 (a well-conditioned but small m, e.g. F(x) * identity[2]
+                # near a zero of F, amplifies a probe's rounding as much as a singular one)
                 if not np.all(np.isfinite(m)) or np.linalg.cond(m) > 100:
                     self.fragile = True
                     return np.zeros_like(m)
-                return np.linalg.inv(m)
+                mi = np.linalg.inv(m)
+                if np.linalg.norm(mi, 2) * max(1.0, self.mag) > 100:
+                    self.fragile = True
+                return mi
             case "transpose":
                 return v(a[0]).T
             case "modulate":
