@@ -16,9 +16,11 @@ from tests.fuzz.text import program_text
 SEEDS = range(30)
 # seeds a campaign flagged, each an oracle tolerance fixed since (the README's table):
 # 100130: det((M•p) ⊗ (p + p)) is 0, float's cofactor products (~1e4) leave 0.05;
-# 81512: inv(F(x) * identity[2]) near a zero of F; 80744 and 62055: inv of a small
-# but well-conditioned matrix, its rounding amplified into later sums
-FOUND = (100130, 81512, 80744, 62055)
+# 81512: inv(F(x) * identity[2]) near a zero of F; 80744, 102349 and 62055: inv of a
+# small but well-conditioned matrix, its rounding amplified into later sums; 82385:
+# inv(F0 × (F0/1.621) * identity[2]), exactly singular in dcc (ε antisymmetry: 0, so
+# inf and NaN), 1e-17 in numpy's unsimplified arithmetic
+FOUND = (100130, 81512, 80744, 62055, 102349, 82385)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
