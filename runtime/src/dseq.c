@@ -14,7 +14,7 @@ const dcc_seq dcc_seq_empty = {0, 1, DCC_SEQ_REAL, NULL, 0};
 /* A heap sequence: header, then its data, in one allocation; `next` chains the
  * sequences of one context.
  *
- * Appending (s @ e) is amortized O(1) without changing value semantics: an append
+ * Appending (s @ e, and s @ t) is amortized O(1) without changing value semantics: an append
  * makes a buffer (SEQ_BUF) with room to grow, holding its first `used` elements;
  * appending to a sequence whose n elements are the first n of a buffer writes the
  * new element in place when n == used (no other sequence has seen position n) and
@@ -89,22 +89,26 @@ const dcc_seq *dcc_seq_make(dcc_ctx *X, uint32_t n, int ncomp, int kind, const v
 
 static uint32_t len(const dcc_seq *s) { return s ? s->n : 0; }
 
-const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, int ncomp, int kind)
+/* s followed by the count elements at src (count >= 1): in place when s is the
+ * longest sequence of its buffer and there is room (a view of the buffer), else a
+ * new buffer with room for half as many again (at least 8 more) */
+static const dcc_seq *extend(dcc_ctx *X, const dcc_seq *s, const void *src, uint32_t count, int ncomp, int kind)
 {
   uint32_t n = len(s);
   size_t es = (size_t)ncomp * esize(kind);
+  uint64_t total = (uint64_t)n + count;
   if (n && (s->gc & (SEQ_BUF | SEQ_VIEW))) {
     seq_obj *b = (s->gc & SEQ_VIEW) ? ((const seq_obj *)(const void *)s)->buf : (seq_obj *)(void *)s;
     uint32_t expect = n;
-    if (n < b->cap && atomic_compare_exchange_strong(&b->used, &expect, n + 1)) {
-      /* position n is this call's: write it, and return a view of n + 1 elements */
-      memcpy((char *)b->s.data + (size_t)n * es, elem, es);
+    if (total <= b->cap && atomic_compare_exchange_strong(&b->used, &expect, (uint32_t)total)) {
+      /* positions n .. total-1 are this call's: write them, and return a view */
+      memcpy((char *)b->s.data + (size_t)n * es, src, (size_t)count * es);
       seq_obj *v = malloc(sizeof *v);
       if (!v) {
         dcc_fail(X, "out of memory for a sequence");
         return or_empty(NULL);
       }
-      v->s = (dcc_seq){n + 1, ncomp, kind, b->s.data, SEQ_HEAP | SEQ_VIEW};
+      v->s = (dcc_seq){(uint32_t)total, ncomp, kind, b->s.data, SEQ_HEAP | SEQ_VIEW};
       v->cap = 0;
       atomic_init(&v->used, 0);
       v->buf = b;
@@ -113,14 +117,18 @@ const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, in
       return &v->s;
     }
   }
-  /* a new buffer with room for half as many again (at least 8) */
-  seq_obj *r = obj_alloc(X, (uint64_t)n + 1, (uint64_t)n + 1 + (n / 2 > 7 ? n / 2 : 7), ncomp, kind);
+  seq_obj *r = obj_alloc(X, total, total + (total / 2 > 8 ? total / 2 : 8), ncomp, kind);
   if (!r)
     return or_empty(NULL);
   if (n)
     memcpy(r->s.data, s->data, (size_t)n * es);
-  memcpy((char *)r->s.data + (size_t)n * es, elem, es);
+  memcpy((char *)r->s.data + (size_t)n * es, src, (size_t)count * es);
   return &r->s;
+}
+
+const dcc_seq *dcc_seq_append(dcc_ctx *X, const dcc_seq *s, const void *elem, int ncomp, int kind)
+{
+  return extend(X, s, elem, 1, ncomp, kind);
 }
 
 const dcc_seq *dcc_seq_prepend(dcc_ctx *X, const void *elem, const dcc_seq *s, int ncomp, int kind)
@@ -143,13 +151,7 @@ const dcc_seq *dcc_seq_concat(dcc_ctx *X, const dcc_seq *a, const dcc_seq *b, in
     return or_empty(a); /* immutable: the operand itself is the result */
   if (na == 0)
     return b;
-  size_t es = (size_t)ncomp * esize(kind);
-  dcc_seq *r = seq_alloc(X, (uint64_t)na + nb, ncomp, kind);
-  if (!r)
-    return or_empty(NULL);
-  memcpy(r->data, a->data, (size_t)na * es);
-  memcpy((char *)r->data + (size_t)na * es, b->data, (size_t)nb * es);
-  return r;
+  return extend(X, a, b->data, nb, ncomp, kind);   /* b's elements are never overwritten */
 }
 
 const dcc_seq *dcc_seq_push(dcc_ctx *X, const dcc_seq *acc, const void *elem, int ncomp, int kind)

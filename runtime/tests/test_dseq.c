@@ -99,6 +99,19 @@ int main(void)
           dcc_seq_length(t3) == 10002, "lengths");
     CHECK(((const dcc_int *)t1->data)[10000] == 7 && ((const dcc_int *)t2->data)[10000] == 8 &&
           ((const dcc_int *)t3->data)[10001] == 9 && ((const dcc_int *)t3->data)[10000] == 7, "elements");
+    /* s @ t extends in place the same way; s @ s too (its elements are never overwritten) */
+    const dcc_int pair[2] = {-1, -2};
+    const dcc_seq *p2 = dcc_seq_make(&X, 2, 1, DCC_SEQ_INT, pair);
+    const dcc_seq *c1 = dcc_seq_concat(&X, t3, p2, 1, DCC_SEQ_INT);
+    CHECK(c1->data == t3->data && dcc_seq_length(c1) == 10004 && iota_prefix(c1, 10000) &&
+          ((const dcc_int *)c1->data)[10003] == -2, "concat in place");
+    const dcc_seq *c2 = dcc_seq_concat(&X, t3, p2, 1, DCC_SEQ_INT);   /* t3 again: a copy */
+    CHECK(c2->data != t3->data && dcc_seq_length(c2) == 10004 && iota_prefix(c2, 10000), "concat copy");
+    const dcc_seq *ss = dcc_seq_append(&X, dcc_seq_make(&X, 2, 1, DCC_SEQ_INT, pair), &a, 1, DCC_SEQ_INT);
+    const dcc_seq *sss = dcc_seq_concat(&X, ss, ss, 1, DCC_SEQ_INT);
+    const dcc_int want_sss[6] = {-1, -2, 7, -1, -2, 7};
+    CHECK(sss->data == ss->data && dcc_seq_length(sss) == 6 && dcc_seq_length(ss) == 3 &&
+          memcmp(sss->data, want_sss, sizeof want_sss) == 0, "s @ s in place");
     /* a marked view keeps its buffer; the rest goes */
     dcc_seq_mark(t1);
     dcc_seq_mark(t2);
