@@ -300,9 +300,11 @@ void @@NS@@_clear_print(@@NS@@_world_t *w)
 
 /* The strands an output holds, as the executable writes them: every strand of
  * a grid, the stable strands of a collection (snap: a snapshot's, the alive
- * ones).  -1 before the strands exist. */
+ * ones).  Clears the world's error first; -1 (and the error) before the strands
+ * exist. */
 static int dcc_lib_select(@@NS@@_world_t *w, uint32_t **sel, size_t *nout, int snap)
 {
+    w->err[0] = 0;
     if (w->failed)
         return dcc_lib_fail(w, "the last run failed, so there are no outputs (%s)", dcc_world_error(w->W)), -1;
     if (!w->created)
@@ -342,7 +344,6 @@ static int dcc_lib_shape(@@NS@@_world_t *w, const char *kind, int ncomp, uint32_
 {
     uint32_t *sel;
     size_t nout;
-    w->err[0] = 0;
     if (dcc_lib_select(w, &sel, &nout, snap))
         return -1;
     free(sel);
@@ -363,7 +364,6 @@ static bool dcc_lib_output_get(@@NS@@_world_t *w, int i, void *buf, int snap)
 {
     uint32_t *sel;
     size_t nout;
-    w->err[0] = 0;
     if (dcc_lib_select(w, &sel, &nout, snap))
         return true;
     dcc_lib_vars[i].copy(dcc_world_states(w->W), sel, nout, buf);
@@ -376,7 +376,6 @@ static bool dcc_lib_output_write(@@NS@@_world_t *w, int i, const char *path, int
     const dcc_lib_var *v = &dcc_lib_vars[i];
     uint32_t *sel;
     size_t nout;
-    w->err[0] = 0;
     if (dcc_lib_select(w, &sel, &nout, snap))
         return true;
     int sizes[8];
@@ -416,7 +415,6 @@ static int64_t dcc_lib_seq_count(@@NS@@_world_t *w, int i, int snap)
 {
     uint32_t *sel;
     size_t nout;
-    w->err[0] = 0;
     if (dcc_lib_select(w, &sel, &nout, snap))
         return -1;
     const dcc_strand_t *S = dcc_world_states(w->W);
@@ -432,7 +430,6 @@ static bool dcc_lib_seq_get(@@NS@@_world_t *w, int i, @@NS@@_int_t *lengths, voi
     const dcc_lib_seqvar *v = &dcc_lib_seqvars[i];
     uint32_t *sel;
     size_t nout;
-    w->err[0] = 0;
     if (dcc_lib_select(w, &sel, &nout, snap))
         return true;
     const dcc_strand_t *S = dcc_world_states(w->W);
@@ -460,7 +457,6 @@ static bool dcc_lib_seq_write(@@NS@@_world_t *w, int i, const char *prefix, int 
     const dcc_lib_seqvar *v = &dcc_lib_seqvars[i];
     uint32_t *sel;
     size_t nout;
-    w->err[0] = 0;
     if (dcc_lib_select(w, &sel, &nout, snap))
         return true;
     int sizes[8];
