@@ -455,18 +455,12 @@ static int handle_word(const parser *P, int *i, int *help)
     return fail(P, "unexpected argument '%s' (try -h)", w);
   case OPT_INPUT:
     return set_input(P, i, &P->inputs[o.index]);
-  case OPT_OUTPUT: {
-    const char *val;
-    if (take_values(P, i, 1, &val))
-      return -1;
-    P->outputs[o.index].path = val;
-    return 0;
-  }
+  case OPT_OUTPUT:
   case OPT_SNAP_PREFIX: {
     const char *val;
     if (take_values(P, i, 1, &val))
       return -1;
-    P->outputs[o.index].snap = val;
+    *(o.kind == OPT_OUTPUT ? &P->outputs[o.index].path : &P->outputs[o.index].snap) = val;
     return 0;
   }
   case OPT_HELP:
