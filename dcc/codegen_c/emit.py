@@ -839,23 +839,33 @@ def _image_load(n: str, ty: ImageTy) -> str:
             f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        rc = 1;\n        goto done;\n    }}")
 
 
+def seq_layout(ty: SeqTy) -> tuple[int, str]:
+    """(values per element, DCC_SEQ_REAL or DCC_SEQ_INT): the layout of a sequence's data."""
+    shape = shape_of(ty.elem)
+    return (math.prod(shape) if shape else 1), ("DCC_SEQ_REAL" if isinstance(ty.elem, TensorTy) else "DCC_SEQ_INT")
+
+
+def seq_literal(name: str, lit: tuple, ty: SeqTy, indent: str) -> tuple[str, str, int]:
+    """A literal sequence's values as C: (the declaration of a static array `name`,
+    "" when empty; the data pointer, name or NULL; the number of elements)."""
+    ncomp, kind = seq_layout(ty)
+    if not lit:
+        return "", "NULL", 0
+    cty, vals = ("dcc_real", [real_lit(v) for v in lit]) if kind == "DCC_SEQ_REAL" else \
+        ("dcc_int", [str(int(v)) for v in lit])
+    return f"{indent}static const {cty} {name}[{len(vals)}] = {{{', '.join(vals)}}};\n", name, len(vals) // ncomp
+
+
 def _seq_load(n: str, ty: SeqTy, lit: tuple | None = None) -> str:
     """Loading a dynamic-sequence input from its file, or (no file given) from its
     literal default's values."""
-    shape = shape_of(ty.elem)
-    ncomp = math.prod(shape) if shape else 1
-    kind = "DCC_SEQ_REAL" if isinstance(ty.elem, TensorTy) else "DCC_SEQ_INT"
+    ncomp, kind = seq_layout(ty)
     load = f"dcc_seq_load(&G->in_{n}, \"{n}\", G->in_{n}_path, {ncomp}, {kind}, err, sizeof err)"
     pre = ""
     if lit is not None:
-        cty = "dcc_real" if kind == "DCC_SEQ_REAL" else "dcc_int"
-        vals = [real_lit(v) if kind == "DCC_SEQ_REAL" else str(int(v)) for v in lit]
-        data = "NULL"
-        if vals:
-            pre = f"    static const {cty} dcc_default_{n}[{len(vals)}] = {{{', '.join(vals)}}};\n"
-            data = f"dcc_default_{n}"
+        pre, data, count = seq_literal(f"dcc_default_{n}", lit, ty, "    ")
         load = (f"(G->in_{n}_path ? {load}\n         : dcc_seq_from_memory(&G->in_{n}, \"{n}\", "
-                f"{len(vals) // ncomp}, {ncomp}, {kind}, {data}, err, sizeof err))")
+                f"{count}, {ncomp}, {kind}, {data}, err, sizeof err))")
     return (f"{pre}    if ({load} != 0) {{\n"
             f"        fprintf(stderr, \"%s: %s\\n\", prog, err);\n        rc = 1;\n        goto done;\n    }}")
 
@@ -863,7 +873,7 @@ def _seq_load(n: str, ty: SeqTy, lit: tuple | None = None) -> str:
 def _seq_text(values: tuple, ty: SeqTy) -> str:
     """A literal default as the usage text shows it: {1, 2.5}, {[1, 0, 0]}, {true}."""
     shape = shape_of(ty.elem)
-    ncomp = math.prod(shape) if shape else 1
+    ncomp = seq_layout(ty)[0]
 
     def one(v: object) -> str:
         if isinstance(ty.elem, BoolTy):

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dcc import ir
-from dcc.codegen_c.emit import _cname, c_string, is_dynseq, real_lit
+from dcc.codegen_c.emit import _cname, c_string, is_dynseq, seq_layout, seq_literal
 from dcc.lowir.from_mid import scalar_of, shape_of
 from dcc.types import BoolTy, ImageTy, IntTy, SeqTy, StringTy, TensorTy
 
@@ -142,9 +142,7 @@ class _Inputs:
             self.decls[-1] = self.decls[-1][:-3] + f" (image({ty.dim}), {ncomp} value{'s' if ncomp > 1 else ''} per voxel) */"
         else:
             assert isinstance(ty, SeqTy)
-            shape = shape_of(ty.elem)
-            ncomp = math.prod(shape) if shape else 1
-            kind = "DCC_SEQ_REAL" if isinstance(ty.elem, TensorTy) else "DCC_SEQ_INT"
+            ncomp, kind = seq_layout(ty)
             api = f"{ns}_real_t" if kind == "DCC_SEQ_REAL" else f"{ns}_int_t"
             load = f"dcc_seq_load(&img, {name}, path, {ncomp}, {kind}, err, sizeof err)"
             mem_sig = f"bool {ns}_input_set_{n}({ns}_world_t *w, uint32_t n, const {api} *data)"
@@ -162,12 +160,8 @@ class _Inputs:
                           f"    if ({mem} != 0)\n        return dcc_lib_fail(w, \"%s\", err);\n{store}}}\n")
         lit = self.seq_defaults.get(inp.slot.name)
         if lit is not None:      # a literal default: used unless the input is set
-            cty = "dcc_real" if kind == "DCC_SEQ_REAL" else "dcc_int"
-            vals = [real_lit(v) if kind == "DCC_SEQ_REAL" else str(int(v)) for v in lit]
-            table = (f"        static const {cty} vals[{len(vals)}] = {{{', '.join(vals)}}};\n"
-                     if vals else "")
-            mem = (f"dcc_seq_from_memory(&img, {name}, {len(vals) // ncomp}, {ncomp}, {kind}, "
-                   f"{'vals' if vals else 'NULL'}, err, sizeof err)")
+            table, data, count = seq_literal("vals", lit, ty, "        ")
+            mem = f"dcc_seq_from_memory(&img, {name}, {count}, {ncomp}, {kind}, {data}, err, sizeof err)"
             self.loads.append(
                 f"    if (!w->loaded[{k}]) {{\n{table}        {var}\n        if ({mem} != 0)\n"
                 f"            return dcc_lib_fail(w, \"%s\", err);\n"
