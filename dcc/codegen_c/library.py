@@ -175,6 +175,12 @@ class _Inputs:
         self.frees.append(f"    {free}")
 
 
+def _wrappers(funcs: list[str], decls: list[str], ns: str, pairs: list[tuple[str, str]]) -> None:
+    """Public functions `sig { return call; }`, one per (sig, call), and their declarations."""
+    funcs.append("\n".join(f"{sig}\n{{\n    return {call};\n}}\n" for sig, call in pairs))
+    decls += [f"{ns}_API {sig};" for sig, _ in pairs]
+
+
 def _state_vars(mod: ir.Module, declared: list[str]) -> list[ir.StateInfo]:
     """The declared strand state variables whose values can be copied out."""
     by_name = {st.slot.name: st for st in mod.state}
@@ -215,17 +221,15 @@ def _state_parts(mod: ir.Module, declared: list[str], ns: str) -> dict[str, str]
         outputs.append(f"/* output {st.slot.name} */")
         for m in modes:
             snap = int(m == "snapshot")
-            shp = f"int {ns}_{m}_shape_{n}({ns}_world_t *w, uint32_t *sizes)"
-            get = f"bool {ns}_{m}_get_{n}({ns}_world_t *w, {api} *buf)"
-            wr = f"bool {ns}_{m}_write_{n}({ns}_world_t *w, const char *path)"
-            funcs.append(f"{shp}\n{{\n    return dcc_lib_output_shape(w, {j}, sizes, {snap});\n}}\n\n"
-                         f"{get}\n{{\n    return dcc_lib_output_get(w, {j}, buf, {snap});\n}}\n\n"
-                         f"{wr}\n{{\n    return dcc_lib_output_write(w, {j}, path, {snap});\n}}\n")
-            outputs += [f"{ns}_API {shp};", f"{ns}_API {get};", f"{ns}_API {wr};"]
+            _wrappers(funcs, outputs, ns, [
+                (f"int {ns}_{m}_shape_{n}({ns}_world_t *w, uint32_t *sizes)",
+                 f"dcc_lib_output_shape(w, {j}, sizes, {snap})"),
+                (f"bool {ns}_{m}_get_{n}({ns}_world_t *w, {api} *buf)", f"dcc_lib_output_get(w, {j}, buf, {snap})"),
+                (f"bool {ns}_{m}_write_{n}({ns}_world_t *w, const char *path)",
+                 f"dcc_lib_output_write(w, {j}, path, {snap})")])
         if snap:
-            outputs.append(f"{ns}_API bool {ns}_snapshot_{n}({ns}_world_t *w, const char *path);")
-            funcs.append(f"bool {ns}_snapshot_{n}({ns}_world_t *w, const char *path)\n{{\n"
-                         f"    return dcc_lib_output_write(w, {j}, path, 1);\n}}\n")
+            _wrappers(funcs, outputs, ns, [(f"bool {ns}_snapshot_{n}({ns}_world_t *w, const char *path)",
+                                            f"dcc_lib_output_write(w, {j}, path, 1)")])
     seq_table = []
     for j, st in enumerate(st for st in mod.state if st.output and is_dynseq(st.slot.ty)
                            and st.slot.name in declared):
@@ -239,19 +243,17 @@ def _state_parts(mod: ir.Module, declared: list[str], ns: str) -> dict[str, str]
         outputs.append(f"/* output {st.slot.name}: a dynamic sequence per strand */")
         for m in modes:
             snap = int(m == "snapshot")
-            shp = f"int {ns}_{m}_shape_{n}({ns}_world_t *w, uint32_t *sizes)"
-            cnt = f"int64_t {ns}_{m}_count_{n}({ns}_world_t *w)"
-            get = f"bool {ns}_{m}_get_{n}({ns}_world_t *w, {ns}_int_t *lengths, {api} *data)"
-            wr = f"bool {ns}_{m}_write_{n}({ns}_world_t *w, const char *prefix)"
-            funcs.append(f"{shp}\n{{\n    return dcc_lib_seq_shape(w, {j}, sizes, {snap});\n}}\n\n"
-                         f"{cnt}\n{{\n    return dcc_lib_seq_count(w, {j}, {snap});\n}}\n\n"
-                         f"{get}\n{{\n    return dcc_lib_seq_get(w, {j}, lengths, data, {snap});\n}}\n\n"
-                         f"{wr}\n{{\n    return dcc_lib_seq_write(w, {j}, prefix, {snap});\n}}\n")
-            outputs += [f"{ns}_API {shp};", f"{ns}_API {cnt};", f"{ns}_API {get};", f"{ns}_API {wr};"]
+            _wrappers(funcs, outputs, ns, [
+                (f"int {ns}_{m}_shape_{n}({ns}_world_t *w, uint32_t *sizes)",
+                 f"dcc_lib_seq_shape(w, {j}, sizes, {snap})"),
+                (f"int64_t {ns}_{m}_count_{n}({ns}_world_t *w)", f"dcc_lib_seq_count(w, {j}, {snap})"),
+                (f"bool {ns}_{m}_get_{n}({ns}_world_t *w, {ns}_int_t *lengths, {api} *data)",
+                 f"dcc_lib_seq_get(w, {j}, lengths, data, {snap})"),
+                (f"bool {ns}_{m}_write_{n}({ns}_world_t *w, const char *prefix)",
+                 f"dcc_lib_seq_write(w, {j}, prefix, {snap})")])
         if snap:
-            outputs.append(f"{ns}_API bool {ns}_snapshot_{n}({ns}_world_t *w, const char *prefix);")
-            funcs.append(f"bool {ns}_snapshot_{n}({ns}_world_t *w, const char *prefix)\n{{\n"
-                         f"    return dcc_lib_seq_write(w, {j}, prefix, 1);\n}}\n")
+            _wrappers(funcs, outputs, ns, [(f"bool {ns}_snapshot_{n}({ns}_world_t *w, const char *prefix)",
+                                            f"dcc_lib_seq_write(w, {j}, prefix, 1)")])
     return {"STATE_COPIES": "\n".join(copies), "STATE_TABLE": "\n".join(table),
             "NSTATE": str(len(table)), "STATE_DECLS": "\n".join(decls),
             "SEQ_TABLE": "\n".join(seq_table), "NSEQVARS": str(len(seq_table)),
