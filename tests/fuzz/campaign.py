@@ -41,6 +41,20 @@ def _clear_executables() -> None:
         p.unlink(missing_ok=True)
 
 
+def _found(save: Path | None, tag: str, text: str, message: str, what: str) -> None:
+    """A finding: saved (program and message) and one line on stderr."""
+    _save(save, tag, text, message)
+    print(f"{what}: {message[:300]}", file=sys.stderr)
+
+
+def _progress(k: int, every: int, line: str, quiet: bool) -> None:
+    """After every `every` items: the cached executables cleared, a progress line."""
+    if k % every == every - 1:
+        _clear_executables()
+        if not quiet:
+            print(f"  {k + 1} {line}", flush=True)
+
+
 def generate(n: int, seed: int, save: Path | None, max_exprs: int, quiet: bool = False) -> int:
     from .gen import generate as gen
     from .run import check_program
@@ -59,13 +73,9 @@ def generate(n: int, seed: int, save: Path | None, max_exprs: int, quiet: bool =
                 msgs = ["harness: " + traceback.format_exc(limit=5)]
             if msgs:
                 findings += 1
-                _save(save, f"gen-{s}", program_text(prog), "\n".join(msgs))
-                print(f"seed {s}: {msgs[0][:300]}", file=sys.stderr)
+                _found(save, f"gen-{s}", program_text(prog), "\n".join(msgs), f"seed {s}")
             shutil.rmtree(work, ignore_errors=True)
-            if k % 50 == 49:
-                _clear_executables()
-                if not quiet:
-                    print(f"  {k + 1} programs, {findings} with findings, {time.time() - t0:.0f} s", flush=True)
+            _progress(k, 50, f"programs, {findings} with findings, {time.time() - t0:.0f} s", quiet)
     dt = time.time() - t0
     print(f"generated programs: {n} (seeds {seed}..{seed + n - 1}), {totals['strands']} strands, "
           f"{totals['compared']} output values compared, {totals['fragile']} left out near ties; "
@@ -89,12 +99,8 @@ def mutate(n: int, seed: int, build_every: int, save: Path | None, quiet: bool =
             outcomes[outcome] += 1
             if finding:
                 findings += 1
-                _save(save, f"mut-{seed}-{k}", text, f"{name}: {finding}")
-                print(f"mutant {k} of {name}: {finding[:300]}", file=sys.stderr)
-            if k % 5000 == 4999:
-                _clear_executables()
-                if not quiet:
-                    print(f"  {k + 1} mutants, {findings} findings, {time.time() - t0:.0f} s", flush=True)
+                _found(save, f"mut-{seed}-{k}", text, f"{name}: {finding}", f"mutant {k}")
+            _progress(k, 5000, f"mutants, {findings} findings, {time.time() - t0:.0f} s", quiet)
     dt = time.time() - t0
     print(f"mutated programs: {n} (seed {seed}): {outcomes['rejected']} rejected with diagnostics, "
           f"{typed} type-checked, {outcomes['built']} of them built with gcc; findings: {findings}; "
