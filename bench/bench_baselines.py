@@ -7,7 +7,9 @@ runs alternating, with 1 and 2 threads:
 
 * dcc: the executable built from programs/paper/<program>.diderot (float), wall time
   of the whole command (process start, NRRD read, render, NRRD write), `-n T`
-  (built for this CPU, dcc's default); with --portable also the `dcc --portable` build;
+  (built for this CPU, dcc's default: SIMD across strands); `one`: the same program
+  built with --no-lanes (one strand at a time); with --portable also the
+  `dcc --portable` build;
 * numba: bench/numba_fig2.py, the straightforward transcription (rows over prange,
   separable weights, float32, fastmath off), render call only (JIT excluded,
   measured once before), `numba.set_num_threads(T)`.
@@ -72,6 +74,8 @@ def main() -> None:
             variants = {"dcc": []}
             if not build(prog, d / prog, []):
                 continue
+            if build(prog, d / f"{prog}_one", ["--no-lanes"]):
+                variants["one"] = ["--no-lanes"]
             if a.portable and build(prog, d / f"{prog}_portable", ["--portable"]):
                 variants["portable"] = ["--portable"]
             samples = renderer.probed_samples(inp)

@@ -124,6 +124,7 @@ def _compile_program(opts: Options, timings: dict[str, float]) -> dict:
         res["ir_text"] = irprint.print_module(stage, opts.print_ir)
         return res
     low.info["snapshot"] = opts.snapshot
+    low.info["no_lanes"] = not opts.lanes
     if opts.library:
         from dcc.libdriver import finish_library
         return finish_library(opts, res, low, timings, run_phase)
@@ -184,7 +185,7 @@ def _quick_key(text: str, opts: Options) -> str:
     h.update(f"double={opts.double} long_int={opts.long_int} portable={opts.portable} "
              f"cc={os.environ.get('CC', 'cc')} name={Path(opts.source).name}".encode())
     h.update(repr(opts.consts).encode())
-    h.update(f"sanitize={opts.sanitize} snapshot={opts.snapshot}".encode())
+    h.update(f"sanitize={opts.sanitize} snapshot={opts.snapshot} lanes={opts.lanes}".encode())
     if not opts.portable:
         from dcc.codegen_c.build import cc, host_target
         h.update(host_target(cc())[1].encode())
@@ -243,6 +244,9 @@ def parse_args(argv: list[str]) -> Options:
                     help="executables take -s N (write the state of every strand after creation and "
                          "every N steps) and -sp PREFIX / -sp-<name> PREFIX; libraries get "
                          "NS_snapshot_<output>")
+    ap.add_argument("--no-lanes", action="store_true",
+                    help="run one strand at a time (by default, strands that run independently run "
+                         "several at once, one per SIMD lane: the same results, bit for bit)")
     ap.add_argument("--no-cache", action="store_true", help="do not use the compilation cache")
     ap.add_argument("--timings", action="store_true", help="print the time each phase took")
     ap.add_argument("--stats", action="store_true",
@@ -285,7 +289,7 @@ def parse_args(argv: list[str]) -> Options:
                    stats=a.stats, check_ir=a.check_ir,
                    dump_after=a.dump_after, stop_after=a.stop_after,
                    library=a.library, namespace=a.namespace, json=a.json, consts=consts,
-                   snapshot=a.snapshot)
+                   snapshot=a.snapshot, lanes=not a.no_lanes)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,3 +28,4 @@ class Options:
     json: bool = False               # --json: print the program's JSON description
     consts: tuple[tuple[str, str], ...] = ()  # --C<name>=<value>: values of `const` globals
     snapshot: bool = False           # --snapshot: executables take -s N / -sp, libraries get NS_snapshot_<x>
+    lanes: bool = True               # SIMD across strands (--no-lanes: one strand at a time)

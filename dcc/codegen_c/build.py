@@ -162,6 +162,11 @@ def build_executable(c_text: str, out: Path, double: bool, use_cache: bool = Tru
     """Compile and link; returns True when the executable came from the cache."""
     fl = flags(double, long_int, sanitizer_flags(sanitize), portable=portable)
     pfl = fl + list(host_target(cc())[2] if "-march=native" in fl else ())   # the program's own flags
+    if sanitize and "address" in sanitize:
+        # gcc's use-after-scope instrumentation of the lanes' many short-vector arrays
+        # takes minutes (fig2: 79 s instead of 1 s); generated temps live for the
+        # whole function, so the check has nothing to find there (the runtime keeps it)
+        pfl.append("-fno-sanitize-address-use-after-scope")
     key = _hash(c_text, " ".join(pfl), runtime_hash(fl), str(build_jobs()))
     cached = cache_dir() / f"exe-{key}"
     if use_cache and cached.exists():

@@ -766,6 +766,8 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
     pos_dim = int(mod.info.get("pos_dim", 0))
     has_global = mod.func("global_update") is not None
     has_start = mod.func("global_start") is not None
+    from dcc.codegen_c.lanes import lanes_code
+    lanes = lanes_code(mod)
     tpl = (TEMPLATES / "program.c").read_text() + ((TEMPLATES / "main.c").read_text() if with_main else "")
     repl = {
         "SOURCE": c_string(source_name),
@@ -808,6 +810,8 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "WRITE_CALLS": "\n".join(f"        case {i}: r = dcc_write_output_{i}(prog, S, sel, nout, ext, path, suffix); break;"
                                  for i in range(len(outputs))),
         "SNAPSHOT": "1" if mod.info.get("snapshot") else "0",
+        "LANES": lanes or "",
+        "RUN_BLOCK": "dcc_run_block_lanes" if lanes else "dcc_run_block",
     }
     for k, v in repl.items():
         tpl = tpl.replace(f"@@{k}@@", v)

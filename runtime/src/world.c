@@ -28,6 +28,7 @@ struct dcc_block {
   unsigned char *born; /* states of strands made by `new`, in creation order */
   uint32_t nborn, born_cap;
   char err[512];       /* first error of the block ("" none) */
+  uint32_t err_strand; /* the strand that err names (UINT32_MAX: none) */
 };
 
 struct dcc_world {
@@ -333,7 +334,10 @@ void dcc_fail(dcc_ctx *X, const char *fmt, ...)
 {
   dcc_block *b = X->blk;
   X->failed = 1;
-  if (!b || b->err[0])
+  /* a block's error is its lowest strand's: one strand at a time, strands run in
+   * order and the block stops at the first error; in the lanes (SIMD across
+   * strands) a later strand may fail first, and the lower ones run on */
+  if (!b || (b->err[0] && !(X->self < b->err_strand)))
     return;
   char msg[400];
   va_list ap;
@@ -341,6 +345,7 @@ void dcc_fail(dcc_ctx *X, const char *fmt, ...)
   vsnprintf(msg, sizeof msg, fmt, ap);
   va_end(ap);
   dcc_world *W = X->W;
+  b->err_strand = X->self;
   if (X->self != UINT32_MAX)
     snprintf(b->err, sizeof b->err, "error in strand %u (%s, superstep %u): %s", X->self, W->phase,
              W->steps, msg);
@@ -364,7 +369,7 @@ static int drain(dcc_world *W, dcc_block *b)
   if (b->pr.failed) {
     b->pr.failed = 0;
     if (!b->err[0])
-      snprintf(b->err, sizeof b->err, "out of memory for print output");
+      snprintf(b->err, sizeof b->err, "out of memory for print output"), b->err_strand = 0;
   }
   if (b->err[0]) {
     if (!W->err[0])

@@ -98,7 +98,8 @@ static void dcc_run_block(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t lim
     }
 }
 #define DCC_STEP_BLOCK NULL
-#define DCC_RUN_BLOCK dcc_run_block
+@@LANES@@
+#define DCC_RUN_BLOCK @@RUN_BLOCK@@
 #endif
 
 static void dcc_stabilize_cb(dcc_ctx *X, void *s)

@@ -1,0 +1,167 @@
+/* ---- SIMD across strands: lane types and helpers (dcc/codegen_c/templates/lanes.h) ----
+ * DCC_LANES strands, one per lane of a GCC vector-extension value: dcc_lr reals,
+ * dcc_lw doubles, dcc_li ints, dcc_lm masks (-1 in a lane that is on, 0 off) of
+ * the width of dcc_real.  Every helper does per lane what the one-strand code
+ * does (the same IEEE operation), so the lanes give the same bits. */
+#ifndef DCC_LANES
+#define DCC_LANES 8
+#endif
+#include <stdint.h>
+#ifdef DCC_DOUBLE
+typedef int64_t dcc_lmask_t;
+#else
+typedef int32_t dcc_lmask_t;
+#endif
+typedef dcc_real dcc_lr __attribute__((vector_size(DCC_LANES * sizeof(dcc_real))));
+typedef double dcc_lw __attribute__((vector_size(DCC_LANES * sizeof(double))));
+typedef dcc_int dcc_li __attribute__((vector_size(DCC_LANES * sizeof(dcc_int))));
+typedef dcc_lmask_t dcc_lm __attribute__((vector_size(DCC_LANES * sizeof(dcc_lmask_t))));
+typedef int64_t dcc_lwm __attribute__((vector_size(DCC_LANES * sizeof(int64_t))));
+#ifdef DCC_DOUBLE
+typedef int64_t dcc_lrm __attribute__((vector_size(DCC_LANES * sizeof(int64_t))));
+#else
+typedef int32_t dcc_lrm __attribute__((vector_size(DCC_LANES * sizeof(int32_t))));
+#endif
+
+static inline dcc_lr dcc_splat_r(dcc_real x)
+{
+    dcc_lr v;
+    for (int l = 0; l < DCC_LANES; l++) v[l] = x;
+    return v;
+}
+static inline dcc_lw dcc_splat_w(double x)
+{
+    dcc_lw v;
+    for (int l = 0; l < DCC_LANES; l++) v[l] = x;
+    return v;
+}
+static inline dcc_li dcc_splat_i(dcc_int x)
+{
+    dcc_li v;
+    for (int l = 0; l < DCC_LANES; l++) v[l] = x;
+    return v;
+}
+static inline dcc_lm dcc_splat_b(int x)
+{
+    return (dcc_lm){0} - (dcc_lmask_t)(x != 0);
+}
+/* m ? a : b, lane by lane (bit selection: exact for every value, NaNs included) */
+static inline dcc_lr dcc_bl_r(dcc_lm m, dcc_lr a, dcc_lr b)
+{
+    dcc_lrm k = (dcc_lrm)m;
+    return (dcc_lr)(((dcc_lrm)a & k) | ((dcc_lrm)b & ~k));
+}
+static inline dcc_lw dcc_bl_w(dcc_lm m, dcc_lw a, dcc_lw b)
+{
+    dcc_lwm k = __builtin_convertvector(m, dcc_lwm);
+    return (dcc_lw)(((dcc_lwm)a & k) | ((dcc_lwm)b & ~k));
+}
+static inline dcc_li dcc_bl_i(dcc_lm m, dcc_li a, dcc_li b)
+{
+    dcc_li k = __builtin_convertvector(m, dcc_li);
+    return (a & k) | (b & ~k);
+}
+static inline dcc_lm dcc_bl_b(dcc_lm m, dcc_lm a, dcc_lm b)
+{
+    return (a & m) | (b & ~m);
+}
+#if defined(__AVX__) && !defined(DCC_DOUBLE) && DCC_LANES == 8
+#include <immintrin.h>
+static inline int dcc_any(dcc_lm m)
+{
+    return !_mm256_testz_si256((__m256i)m, (__m256i)m);
+}
+#elif defined(__AVX512F__) && defined(DCC_DOUBLE) && DCC_LANES == 8
+#include <immintrin.h>
+static inline int dcc_any(dcc_lm m)
+{
+    return _mm512_test_epi64_mask((__m512i)m, (__m512i)m) != 0;
+}
+#else
+static inline int dcc_any(dcc_lm m)
+{
+    dcc_lmask_t acc = 0;
+    for (int l = 0; l < DCC_LANES; l++) acc |= m[l];
+    return acc != 0;
+}
+#endif
+static inline dcc_lr dcc_lsqrt_r(dcc_lr a)
+{
+    dcc_lr r;
+    for (int l = 0; l < DCC_LANES; l++) r[l] = DCC_MATH(sqrt)(a[l]);
+    return r;
+}
+static inline dcc_lw dcc_lsqrt_w(dcc_lw a)
+{
+    dcc_lw r;
+    for (int l = 0; l < DCC_LANES; l++) r[l] = sqrt(a[l]);
+    return r;
+}
+static inline dcc_lr dcc_labs_r(dcc_lr a)
+{
+    dcc_lr r;
+    for (int l = 0; l < DCC_LANES; l++) r[l] = DCC_MATH(fabs)(a[l]);
+    return r;
+}
+static inline dcc_lw dcc_labs_w(dcc_lw a)
+{
+    dcc_lw r;
+    for (int l = 0; l < DCC_LANES; l++) r[l] = fabs(a[l]);
+    return r;
+}
+#if defined(__AVX__) && !defined(DCC_DOUBLE) && DCC_LANES == 8
+#include <immintrin.h>
+static inline dcc_lr dcc_lfloor(dcc_lr a)
+{
+    return (dcc_lr)_mm256_floor_ps((__m256)a);
+}
+#elif defined(__AVX512F__) && defined(DCC_DOUBLE) && DCC_LANES == 8
+#include <immintrin.h>
+static inline dcc_lr dcc_lfloor(dcc_lr a)
+{
+    return (dcc_lr)_mm512_roundscale_pd((__m512d)a, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+}
+#else
+static inline dcc_lr dcc_lfloor(dcc_lr a)
+{
+    dcc_lr r;
+    for (int l = 0; l < DCC_LANES; l++) r[l] = DCC_MATH(floor)(a[l]);
+    return r;
+}
+#endif
+/* dcc_ifloor per lane: NaN and far-out positions map to an index no probe accepts */
+static inline dcc_li dcc_lifloor(dcc_lr a)
+{
+    dcc_lr f = dcc_lfloor(a);
+    dcc_lm ok = (f >= (dcc_real)-1e8) & (f <= (dcc_real)1e8);
+    dcc_li i = __builtin_convertvector(dcc_bl_r(ok, f, dcc_splat_r(0)), dcc_li);
+    return dcc_bl_i(ok, i, dcc_splat_i(-100000000));
+}
+/* data[off] in the lanes of m, 0 elsewhere */
+#if defined(__AVX2__) && !defined(DCC_DOUBLE) && !defined(DCC_LONG_INT) && DCC_LANES == 8
+#include <immintrin.h>
+static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
+{
+    return (dcc_lr)_mm256_mask_i32gather_ps(_mm256_setzero_ps(), data, (__m256i)off, (__m256)m, 4);
+}
+#elif defined(__AVX512F__) && defined(DCC_DOUBLE) && !defined(DCC_LONG_INT) && DCC_LANES == 8
+#include <immintrin.h>
+static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
+{
+    __mmask8 k = _mm512_test_epi64_mask((__m512i)m, (__m512i)m);
+    return (dcc_lr)_mm512_mask_i32gather_pd(_mm512_setzero_pd(), k, (__m256i)off, data, 8);
+}
+#else
+static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
+{
+    dcc_lr r;
+    for (int l = 0; l < DCC_LANES; l++) r[l] = m[l] ? data[off[l]] : (dcc_real)0;
+    return r;
+}
+#endif
+/* the lanes compute voxel offsets in dcc_int: an image of 2^31 values or more
+ * runs one strand at a time */
+static inline int dcc_image_fits_lanes(const dcc_image *img)
+{
+    return (double)img->ncomp * img->size[0] * img->size[1] * img->size[2] < 2147483647.0;
+}
