@@ -324,6 +324,10 @@ class LaneEmitter:
                 ctl = {"safe": "clamp"}.get(str(s.attr("ctl")), str(s.attr("ctl")))
                 axis = int(s.attr("axis"))
                 x = self.v(a[1])
+                if ctl == "clamp":         # dcc_clamp_index: i < 0 ? 0 : (i >= size ? size - 1 : i)
+                    size = f"dcc_splat_i(t{a[0].id}->size[{axis}])"
+                    return L(f"dcc_bl_i(__builtin_convertvector({x} < 0, dcc_lm), dcc_splat_i(0), "
+                             f"dcc_bl_i(__builtin_convertvector({x} >= {size}, dcc_lm), {size} - 1, {x}))")
                 return [C.Line(f"for (int l = 0; l < DCC_LANES; l++) "
                                f"{d}[l] = dcc_{ctl}_index({x}[l], t{a[0].id}->size[{axis}]);")]
             case "img_load":

@@ -12,6 +12,8 @@ lanes do not cover (it keeps the one-strand scheduler)."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import nrrd
 import numpy as np
 import pytest
@@ -38,11 +40,12 @@ def inputs(tmp_path_factory):
 def build_pair(src, d, name, *extra):
     """(lanes executable, one-strand executable); the first must really use the lanes."""
     c_text = d / f"{name}.c"
-    r = dcc(src, "-o", d / name, "--emit-c", c_text, *extra)
-    assert r.returncode == 0, r.stderr
+    with ThreadPoolExecutor(2) as pool:         # the two builds at once
+        runs = list(pool.map(lambda a: dcc(src, *a, *extra), [("-o", d / name, "--emit-c", c_text),
+                                                              ("-o", d / f"{name}_1", "--no-lanes")]))
+    for r in runs:
+        assert r.returncode == 0, r.stderr
     assert "dcc_run_block_lanes" in c_text.read_text(), f"{name}: no lanes code"
-    r = dcc(src, "-o", d / f"{name}_1", "--no-lanes", *extra)
-    assert r.returncode == 0, r.stderr
     return Compiled(d / name, d), Compiled(d / f"{name}_1", d)
 
 

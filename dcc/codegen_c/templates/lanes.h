@@ -4,7 +4,11 @@
  * the width of dcc_real.  Every helper does per lane what the one-strand code
  * does (the same IEEE operation), so the lanes give the same bits. */
 #ifndef DCC_LANES
+#ifdef __AVX__
 #define DCC_LANES 8
+#else /* 128-bit vectors (the portable build): wider lanes cost gcc minutes */
+#define DCC_LANES 4
+#endif
 #endif
 #include <stdint.h>
 #ifdef DCC_DOUBLE
@@ -21,6 +25,38 @@ typedef int64_t dcc_lwm __attribute__((vector_size(DCC_LANES * sizeof(int64_t)))
 typedef int64_t dcc_lrm __attribute__((vector_size(DCC_LANES * sizeof(int64_t))));
 #else
 typedef int32_t dcc_lrm __attribute__((vector_size(DCC_LANES * sizeof(int32_t))));
+#endif
+
+/* Target primitives: float lanes with AVX (ptest, round, AVX2 gather) through
+ * GCC's builtins (immintrin.h alone costs 0.12 s per compile), clang's through
+ * immintrin.h; double lanes with AVX-512 through immintrin.h.  Elsewhere the
+ * helpers below are loops over the lanes. */
+#if DCC_LANES == 8 && !defined(DCC_DOUBLE) && defined(__AVX__)
+#ifdef __clang__
+#include <immintrin.h>
+#define DCC_TESTZ(m) _mm256_testz_si256((__m256i)(m), (__m256i)(m))
+#define DCC_FLOOR(a) ((dcc_lr)_mm256_floor_ps((__m256)(a)))
+#if defined(__AVX2__) && !defined(DCC_LONG_INT)
+#define DCC_GATHER(d, o, m) ((dcc_lr)_mm256_mask_i32gather_ps(_mm256_setzero_ps(), (d), (__m256i)(o), (__m256)(m), 4))
+#endif
+#else
+typedef float dcc_v8sf __attribute__((vector_size(32)));
+typedef int dcc_v8si __attribute__((vector_size(32)));
+typedef long long dcc_v4di __attribute__((vector_size(32)));
+#define DCC_TESTZ(m) __builtin_ia32_ptestz256((dcc_v4di)(m), (dcc_v4di)(m))
+#define DCC_FLOOR(a) ((dcc_lr)__builtin_ia32_roundps256((dcc_v8sf)(a), 0x01))
+#if defined(__AVX2__) && !defined(DCC_LONG_INT)
+#define DCC_GATHER(d, o, m) ((dcc_lr)__builtin_ia32_gathersiv8sf((dcc_v8sf){0}, (d), (dcc_v8si)(o), (dcc_v8sf)(m), 4))
+#endif
+#endif
+#elif DCC_LANES == 8 && defined(DCC_DOUBLE) && defined(__AVX512F__)
+#include <immintrin.h>
+#define DCC_TESTZ(m) (_mm512_test_epi64_mask((__m512i)(m), (__m512i)(m)) == 0)
+#define DCC_FLOOR(a) ((dcc_lr)_mm512_roundscale_pd((__m512d)(a), _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC))
+#ifndef DCC_LONG_INT
+#define DCC_GATHER(d, o, m) ((dcc_lr)_mm512_mask_i32gather_pd(_mm512_setzero_pd(), \
+    _mm512_test_epi64_mask((__m512i)(m), (__m512i)(m)), (__m256i)(o), (d), 8))
+#endif
 #endif
 
 static inline dcc_lr dcc_splat_r(dcc_real x)
@@ -65,17 +101,10 @@ static inline dcc_lm dcc_bl_b(dcc_lm m, dcc_lm a, dcc_lm b)
 {
     return (a & m) | (b & ~m);
 }
-#if defined(__AVX__) && !defined(DCC_DOUBLE) && DCC_LANES == 8
-#include <immintrin.h>
+#ifdef DCC_TESTZ
 static inline int dcc_any(dcc_lm m)
 {
-    return !_mm256_testz_si256((__m256i)m, (__m256i)m);
-}
-#elif defined(__AVX512F__) && defined(DCC_DOUBLE) && DCC_LANES == 8
-#include <immintrin.h>
-static inline int dcc_any(dcc_lm m)
-{
-    return _mm512_test_epi64_mask((__m512i)m, (__m512i)m) != 0;
+    return !DCC_TESTZ(m);
 }
 #else
 static inline int dcc_any(dcc_lm m)
@@ -109,17 +138,10 @@ static inline dcc_lw dcc_labs_w(dcc_lw a)
     for (int l = 0; l < DCC_LANES; l++) r[l] = fabs(a[l]);
     return r;
 }
-#if defined(__AVX__) && !defined(DCC_DOUBLE) && DCC_LANES == 8
-#include <immintrin.h>
+#ifdef DCC_FLOOR
 static inline dcc_lr dcc_lfloor(dcc_lr a)
 {
-    return (dcc_lr)_mm256_floor_ps((__m256)a);
-}
-#elif defined(__AVX512F__) && defined(DCC_DOUBLE) && DCC_LANES == 8
-#include <immintrin.h>
-static inline dcc_lr dcc_lfloor(dcc_lr a)
-{
-    return (dcc_lr)_mm512_roundscale_pd((__m512d)a, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+    return DCC_FLOOR(a);
 }
 #else
 static inline dcc_lr dcc_lfloor(dcc_lr a)
@@ -138,18 +160,10 @@ static inline dcc_li dcc_lifloor(dcc_lr a)
     return dcc_bl_i(ok, i, dcc_splat_i(-100000000));
 }
 /* data[off] in the lanes of m, 0 elsewhere */
-#if defined(__AVX2__) && !defined(DCC_DOUBLE) && !defined(DCC_LONG_INT) && DCC_LANES == 8
-#include <immintrin.h>
+#ifdef DCC_GATHER
 static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
 {
-    return (dcc_lr)_mm256_mask_i32gather_ps(_mm256_setzero_ps(), data, (__m256i)off, (__m256)m, 4);
-}
-#elif defined(__AVX512F__) && defined(DCC_DOUBLE) && !defined(DCC_LONG_INT) && DCC_LANES == 8
-#include <immintrin.h>
-static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
-{
-    __mmask8 k = _mm512_test_epi64_mask((__m512i)m, (__m512i)m);
-    return (dcc_lr)_mm512_mask_i32gather_pd(_mm512_setzero_pd(), k, (__m256i)off, data, 8);
+    return DCC_GATHER(data, off, m);
 }
 #else
 static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
