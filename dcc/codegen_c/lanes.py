@@ -24,8 +24,9 @@ contraction, no reassociation), so the results are bit-identical to the
 one-strand update; tests/e2e/test_lanes.py checks that on every renderer.
 `dcc_run_block_lanes` keeps DCC_LANES strands in the lanes and refills a lane
 as soon as its strand finishes.  A program the lanes do not cover (an op
-listed nowhere below, strings, sequences, prints, very long updates) keeps the
-one-strand scheduler: `lanes_code` returns None.
+listed nowhere below, strings, sequences, prints, very long updates, an update
+that every strand runs once) keeps the one-strand scheduler: `lanes_code`
+returns None.
 """
 
 from __future__ import annotations
@@ -433,6 +434,18 @@ class LaneEmitter:
                 C.Line(f"for (int k = 0; k < {nd + nd * nd}; k++) {d}[k][l] = v[k];"))), None),)))]
 
 
+def _one_step(body: ir.Body) -> bool:
+    """Every path ends in stabilize or die: each strand runs one update (its work is
+    mostly its initialization), and the lanes would only cost compile time."""
+    for s in body:
+        match s:
+            case ir.Exit(kind=k):
+                return k != "continue"
+            case ir.If(then=th, other=o) if _one_step(th) and _one_step(o):
+                return True
+    return False
+
+
 def lanes_code(mod: ir.Module) -> str | None:
     """The lanes' state struct, its transfers, the lanes update and the lanes
     scheduler (C text), or None where the one-strand scheduler stays."""
@@ -443,7 +456,7 @@ def lanes_code(mod: ir.Module) -> str | None:
     for fn in (f, stab):
         if fn is not None and any(isinstance(s, ir.Print | ir.StrandLoop | ir.New | ir.Action) for s in ir.walk(fn.body)):
             return None
-    if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS:
+    if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS or _one_step(f.body):
         return None
     try:
         fields = state_fields(mod)

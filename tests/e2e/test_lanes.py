@@ -152,13 +152,13 @@ def test_strands_that_die_and_stabilize_at_different_steps(tmp_path):
 def test_program_the_lanes_do_not_cover_keeps_one_strand(tmp_path):
     """print in an update: the lanes would interleave the strands' lines."""
     src = tmp_path / "p.diderot"
-    src.write_text("strand s(int i) { output real y = 0; update { print(i, \"\\n\"); y = 1; stabilize; } }\n"
-                   "initially [s(i) | i in 0..2];\n")
+    src.write_text("strand s(int i) { output real y = 0; update { print(i, \"\\n\"); y += 1; "
+                   "if (y > 1) { stabilize; } } }\ninitially [s(i) | i in 0..2];\n")
     r = dcc(src, "-o", tmp_path / "p", "--emit-c", tmp_path / "p.c")
     assert r.returncode == 0, r.stderr
     assert "dcc_run_block_lanes" not in (tmp_path / "p.c").read_text()
     out = Compiled(tmp_path / "p", tmp_path).run("-o", "y.nrrd").stdout
-    assert out == "0\n1\n2\n"
+    assert out == "0\n0\n1\n1\n2\n2\n"
 
 
 OVERFLOW = """
