@@ -47,6 +47,12 @@ from dcc.lowir.wide import WREAL
 from dcc.types import BoolTy, IntTy, TensorTy
 
 MAX_LETS = 4000      # longer updates keep the one-strand code (C compile time)
+# Array probes (dcc_load_nbhd + sepdot: 6-wide kernels, vector and tensor images)
+# in the lanes hold 8 neighbourhoods at once: c4hexic's 216 values of a scalar
+# image ran 2.5x faster, but vector images (648 values) and widened (double)
+# reductions measured 0.64-0.9x of one strand at a time on Sec. 5's renderers
+# (bench/bench_lanes.py): such updates keep the one-strand code.
+MAX_NBHD = 216
 
 
 class NoLanes(Exception):
@@ -349,9 +355,6 @@ class LaneEmitter:
             case "vdott":
                 w, *rows = a
                 return [C.Line(f"{d}[{i}] = {self.dot(w, r, n)};") for i, r in enumerate(rows)]
-            case "awiden":
-                return [C.Line(f"for (int j = 0; j < {n}; j++) {d}[j] = __builtin_convertvector("
-                               f"{self.arr(a[0], 'j')}, dcc_lw);")]
             case "sepdot":
                 return self.sepdot(s, d, n)
             case "nbhd_load":
@@ -406,14 +409,10 @@ class LaneEmitter:
 
     def nbhd_load(self, s: ir.Let, d: str, n: int) -> list[C.CStmt]:
         img, *corner = s.args
-        cs = [f"{self.v(c)}[l]" for c in corner] + ["0"] * (3 - len(corner))
+        cs = [self.v(c) for c in corner] + ["dcc_splat_i(0)"] * (3 - len(corner))
         ctl = "DCC_CTL_" + str(s.attr("ctl")).upper()
-        call = (f"dcc_load_nbhd(t{img.id}, {len(corner)}, {int(s.attr('w'))}, {int(s.attr('ncomp'))}, "
-                f"{ctl}, {', '.join(cs)}, v);")
-        return [C.ForStmt("int l = 0; l < DCC_LANES; l++", C.Block((
-            C.IfStmt("em[l]", C.Block((
-                C.Line(f"dcc_real v[{n}];"), C.Line(call),
-                C.Line(f"for (int k = 0; k < {n}; k++) {d}[k][l] = v[k];"))), None),)))]
+        return [C.Line(f"dcc_lnbhd(t{img.id}, {len(corner)}, {int(s.attr('w'))}, {int(s.attr('ncomp'))}, "
+                       f"{ctl}, {', '.join(cs)}, em, {d});")]
 
     def eigen(self, s: ir.Let, d: str) -> list[C.CStmt]:
         nd = 2 if s.op == "eigen2" else 3
@@ -457,6 +456,9 @@ def lanes_code(mod: ir.Module) -> str | None:
         if fn is not None and any(isinstance(s, ir.Print | ir.StrandLoop | ir.New | ir.Action) for s in ir.walk(fn.body)):
             return None
     if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS or _one_step(f.body):
+        return None
+    if any(isinstance(s, ir.Let) and ((s.op == "nbhd_load" and s.dst.ty[1] > MAX_NBHD) or s.op == "awiden")
+           for s in ir.walk(f.body)):
         return None
     try:
         fields = state_fields(mod)

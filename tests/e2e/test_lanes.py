@@ -1,7 +1,7 @@
 """SIMD across strands (dcc/codegen_c/lanes.py) gives the one-strand code's bits.
 
-Every renderer of programs/paper/ and programs/features/ that runs its strands
-independently is built twice, with the lanes (the default) and with --no-lanes
+Every renderer of programs/paper/ and programs/features/ that gets the lanes is
+built twice, with the lanes (the default) and with --no-lanes
 (one strand at a time, the code every other test checks against numpy oracles),
 and must write byte-identical images: the lanes perform the same IEEE operations
 in the same order.  The scenes shade many samples (fStrTh 0 for the Appendix A
@@ -25,8 +25,11 @@ from tests.e2e.test_float_accuracy import renderer_args, write_inputs
 
 PAPER = ROOT / "programs" / "paper"
 FEATURES = ROOT / "programs" / "features"
-PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA",
-                   "sec52_mode", "sec54_q", "sec54_sh")
+PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA")
+# the feature renderers of scalar images (c4hexic: 216-value neighbourhoods); those of
+# vector and tensor images, the widened (double) reductions and the crease-line
+# renderer's 8,500-operation update keep one strand at a time (dcc.codegen_c.lanes)
+FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface")
 RES = 48
 
 
@@ -69,9 +72,7 @@ def test_paper_renderers_give_the_same_bits(inputs, prog):
     assert np.mean(img[3] > 0.05) > 0.01, "the image is (nearly) empty"
 
 
-# the crease-line renderer's update (8,500 operations) keeps one strand at a time:
-# gcc would take 9 s instead of 3 (dcc.codegen_c.lanes.MAX_LETS)
-@pytest.mark.parametrize("name", sorted(set(CASES) - {"crease_line"}))
+@pytest.mark.parametrize("name", FEATURE_RENDERERS)
 def test_feature_renderers_give_the_same_bits(inputs, name):
     vol = inputs / f"vol-{name}.nrrd"
     synth.write_nrrd(synth.sample(CASES[name][0], SHAPE, H, None, (0, 0, 0)), vol)
