@@ -63,6 +63,7 @@ LANE_TYPE = {"r": "dcc_lr", "w": "dcc_lw", "i": "dcc_li", "b": "dcc_lm"}
 SPLAT = {"r": "dcc_splat_r", "w": "dcc_splat_w", "i": "dcc_splat_i", "b": "dcc_splat_b"}
 BLEND = {"r": "dcc_bl_r", "w": "dcc_bl_w", "i": "dcc_bl_i", "b": "dcc_bl_b"}
 ARITH = {"radd", "rsub", "rmul", "rdiv", "iadd", "isub", "imul"}
+UNARY = {"not": "~{x}", "rneg": "-{x}", "ineg": "-{x}", "rsqrt": "dcc_lsqrt_{k}({x})", "rabs": "dcc_labs_{k}({x})"}
 COMPARE = {"rlt", "rle", "rgt", "rge", "req", "rne", "ilt", "ile", "igt", "ige", "ieq", "ine"}
 
 
@@ -281,18 +282,10 @@ class LaneEmitter:
         match op:
             case "and" | "or":
                 return L(f"{self.v(a[0])} {'&' if op == 'and' else '|'} {self.v(a[1])}")
-            case "beq":
-                return L(f"__builtin_convertvector({self.v(a[0])} == {self.v(a[1])}, dcc_lm)")
-            case "bne":
-                return L(f"__builtin_convertvector({self.v(a[0])} != {self.v(a[1])}, dcc_lm)")
-            case "not":
-                return L(f"~{self.v(a[0])}")
-            case "rneg" | "ineg":
-                return L(f"-{self.v(a[0])}")
-            case "rsqrt":
-                return L(f"dcc_lsqrt_{k}({self.v(a[0])})")
-            case "rabs":
-                return L(f"dcc_labs_{k}({self.v(a[0])})")
+            case "beq" | "bne":
+                return L(f"__builtin_convertvector({self.v(a[0])} {BINOPS[op]} {self.v(a[1])}, dcc_lm)")
+            case "not" | "rneg" | "ineg" | "rsqrt" | "rabs":
+                return L(UNARY[op].format(x=self.v(a[0]), k=k))
             case "rfn" | "rfn2":
                 fn = str(s.attr("fn"))
                 fn = fn if s.dst.ty == WREAL else f"DCC_MATH({fn})"

@@ -8,12 +8,6 @@
  * ACCEPT after the sweep, the fallback) is recomputed by dcc_evecs3 itself.
  * out: the eigenvalues (descending), then the eigenvectors as rows. */
 
-static inline dcc_lw dcc_le_abs(dcc_lw a)
-{
-    dcc_lw r;
-    for (int l = 0; l < DCC_LANES; l++) r[l] = fabs(a[l]);
-    return r;
-}
 static inline dcc_lw dcc_le_sel(dcc_lwm m, dcc_lw a, dcc_lw b)
 {
     return (dcc_lw)(((dcc_lwm)a & m) | ((dcc_lwm)b & ~m));
@@ -37,8 +31,8 @@ static inline void dcc_le_cross(const dcc_lw x[3], const dcc_lw y[3], dcc_lw z[3
 static inline void dcc_le_rotate(dcc_lw a[3][3], dcc_lw v[3][3], int p, int q, dcc_lwm on)
 {
     dcc_lw apq = a[p][q], d = a[q][q] - a[p][p], h = 2.0 * apq;
-    dcc_lwm small = dcc_le_abs(h) < 0x1p-26 * dcc_le_abs(d);
-    dcc_lw hs = dcc_le_sel(d >= 0, h, -h), root = dcc_lsqrt_w(d * d + h * h), dr = dcc_le_abs(d) + root;
+    dcc_lwm small = dcc_labs_w(h) < 0x1p-26 * dcc_labs_w(d);
+    dcc_lw hs = dcc_le_sel(d >= 0, h, -h), root = dcc_lsqrt_w(d * d + h * h), dr = dcc_labs_w(d) + root;
     dcc_lw w = dcc_lsqrt_w(2.0 * root * dr);
     dcc_lw t1 = apq / d;
     dcc_lw t = dcc_le_sel(small, t1, hs / dr), c = dcc_le_sel(small, dcc_splat_w(1.0), dr / w);
@@ -70,7 +64,7 @@ static inline void dcc_evecs3_lanes(const dcc_lr *m, dcc_lm em, dcc_lr *out)
     dcc_lwm odd = (dcc_lwm){0};
     for (int i = 0; i < 3; i++)
         for (int j = i; j < 3; j++) {
-            dcc_lw x = dcc_le_abs(a[i][j]);
+            dcc_lw x = dcc_labs_w(a[i][j]);
             odd |= ~(x <= 1.79769313486231570815e308);        /* NaN or infinite */
             big = dcc_le_max(x, big);
         }
@@ -85,7 +79,7 @@ static inline void dcc_evecs3_lanes(const dcc_lr *m, dcc_lm em, dcc_lr *out)
     dcc_lw s = dcc_splat_w(0.0);
     for (int i = 0; i < 3; i++)
         for (int j = i; j < 3; j++)
-            s = dcc_le_max(dcc_le_abs(b[i][j]), s);
+            s = dcc_le_max(dcc_labs_w(b[i][j]), s);
     odd |= (s < 0x1p-100) | (s > 0x1p100);                /* rescaled: unit != 1 */
     dcc_lw p2 = (b[0][0] * b[0][0] + b[1][1] * b[1][1] + b[2][2] * b[2][2] +
                  2.0 * (b[0][1] * b[0][1] + b[0][2] * b[0][2] + b[1][2] * b[1][2])) * (1.0 / 6.0);
@@ -93,7 +87,7 @@ static inline void dcc_evecs3_lanes(const dcc_lr *m, dcc_lm em, dcc_lr *out)
     dcc_lw det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[1][2]) -
                  b[0][1] * (b[0][1] * b[2][2] - b[1][2] * b[0][2]) +
                  b[0][2] * (b[0][1] * b[1][2] - b[1][1] * b[0][2]);
-    dcc_lw r = det / (2.0 * p2 * p2) * p, ar = dcc_le_abs(r);
+    dcc_lw r = det / (2.0 * p2 * p2) * p, ar = dcc_labs_w(r);
     dcc_lw rho = dcc_le_sel(ar < 1.0, ar, dcc_splat_w(1.0));
     dcc_lw r2 = rho * rho, r4 = r2 * r2;
     dcc_lw x0 = ((1.7320508635388678 + 0.3333291150422969 * rho) +
@@ -120,7 +114,7 @@ static inline void dcc_evecs3_lanes(const dcc_lr *m, dcc_lm em, dcc_lr *out)
     for (int i = 0; i < 3; i++)
         x[i] = dcc_le_sel(g2, x12[i], x[i]);
     nx = dcc_le_sel(g2, n12, nx);
-    dcc_lwm zbig = ~(dcc_le_abs(x[0]) > dcc_le_abs(x[2]));
+    dcc_lwm zbig = ~(dcc_labs_w(x[0]) > dcc_labs_w(x[2]));
     dcc_lw zero = dcc_splat_w(0.0);
     dcc_lw y[3] = {dcc_le_sel(zbig, zero, -x[1]), dcc_le_sel(zbig, -x[2], x[0]), dcc_le_sel(zbig, x[1], zero)};
     dcc_lw ny = dcc_le_sel(zbig, x[1] * x[1] + x[2] * x[2], x[0] * x[0] + x[1] * x[1]), z[3];
@@ -143,10 +137,10 @@ static inline void dcc_evecs3_lanes(const dcc_lr *m, dcc_lm em, dcc_lr *out)
         v[i][0] = x[i] * k, v[i][1] = y[i] * l, v[i][2] = z[i] * kl;
     /* finish3 (unit 1): accept = ACCEPT / NEGLIGIBLE * negligible / unit */
     dcc_lw accept = 128.0 * negligible / 1.0, negl = negligible / 1.0;
-    dcc_le_rotate(t, v, 1, 2, dcc_le_abs(t[1][2]) > negl);
-    dcc_le_rotate(t, v, 0, 1, dcc_le_abs(t[0][1]) > accept);
-    dcc_le_rotate(t, v, 0, 2, dcc_le_abs(t[0][2]) > accept);
-    odd |= (dcc_le_abs(t[0][1]) > accept) | (dcc_le_abs(t[0][2]) > accept) | (dcc_le_abs(t[1][2]) > accept);
+    dcc_le_rotate(t, v, 1, 2, dcc_labs_w(t[1][2]) > negl);
+    dcc_le_rotate(t, v, 0, 1, dcc_labs_w(t[0][1]) > accept);
+    dcc_le_rotate(t, v, 0, 2, dcc_labs_w(t[0][2]) > accept);
+    odd |= (dcc_labs_w(t[0][1]) > accept) | (dcc_labs_w(t[0][2]) > accept) | (dcc_labs_w(t[1][2]) > accept);
     dcc_lw dd[3];
     for (int i = 0; i < 3; i++)
         dd[i] = t[i][i] * 1.0 + mean;
@@ -169,7 +163,7 @@ static inline void dcc_evecs3_lanes(const dcc_lr *m, dcc_lm em, dcc_lr *out)
     for (int i = 0; i < 2; i++) {                         /* orient e0, e1 */
         dcc_lw bg = e[i][0];
         for (int kk = 1; kk < 3; kk++)
-            bg = dcc_le_sel(dcc_le_abs(e[i][kk]) > dcc_le_abs(bg), e[i][kk], bg);
+            bg = dcc_le_sel(dcc_labs_w(e[i][kk]) > dcc_labs_w(bg), e[i][kk], bg);
         dcc_lw sg = dcc_le_sel(bg < 0, dcc_splat_w(-1.0), dcc_splat_w(1.0));
         for (int kk = 0; kk < 3; kk++)
             e[i][kk] *= sg;

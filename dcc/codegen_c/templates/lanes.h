@@ -114,30 +114,18 @@ static inline int dcc_any(dcc_lm m)
     return acc != 0;
 }
 #endif
-static inline dcc_lr dcc_lsqrt_r(dcc_lr a)
-{
-    dcc_lr r;
-    for (int l = 0; l < DCC_LANES; l++) r[l] = DCC_MATH(sqrt)(a[l]);
-    return r;
-}
-static inline dcc_lw dcc_lsqrt_w(dcc_lw a)
-{
-    dcc_lw r;
-    for (int l = 0; l < DCC_LANES; l++) r[l] = sqrt(a[l]);
-    return r;
-}
-static inline dcc_lr dcc_labs_r(dcc_lr a)
-{
-    dcc_lr r;
-    for (int l = 0; l < DCC_LANES; l++) r[l] = DCC_MATH(fabs)(a[l]);
-    return r;
-}
-static inline dcc_lw dcc_labs_w(dcc_lw a)
-{
-    dcc_lw r;
-    for (int l = 0; l < DCC_LANES; l++) r[l] = fabs(a[l]);
-    return r;
-}
+/* a libm function per lane (gcc makes sqrt and fabs vector instructions) */
+#define DCC_LANE_FN(name, T, fn)                                                 \
+    static inline T name(T a)                                                    \
+    {                                                                            \
+        T r;                                                                     \
+        for (int l = 0; l < DCC_LANES; l++) r[l] = fn(a[l]);                     \
+        return r;                                                                \
+    }
+DCC_LANE_FN(dcc_lsqrt_r, dcc_lr, DCC_MATH(sqrt))
+DCC_LANE_FN(dcc_lsqrt_w, dcc_lw, sqrt)
+DCC_LANE_FN(dcc_labs_r, dcc_lr, DCC_MATH(fabs))
+DCC_LANE_FN(dcc_labs_w, dcc_lw, fabs)
 #ifdef DCC_FLOOR
 static inline dcc_lr dcc_lfloor(dcc_lr a)
 {
