@@ -40,7 +40,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dcc.data import synth  # noqa: E402
+from dcc.data import synth
 
 FIG2 = "-camEye 4 6 6 -camDepth 3 -camFOV 12 -rayStep 0.005 -thick 0.03 -v0 0.3 -vol mobius.nrrd"
 APPA = ("-camEye 4 3 2.5 -camAt 0 0 0 -camUp 0 0 1 -camNear -1.2 -camFar 1.2 -camFOV 24 -iresU 400 "

@@ -39,12 +39,14 @@ from dcc.codegen_c import cast as C
 from dcc.codegen_c.emit import (
     BINOPS,
     FuncEmitter,
+    c_string,
+    ctype,
     slot_field,
     wide_state,
 )
 from dcc.lowir.from_mid import shape_of
 from dcc.lowir.wide import WREAL
-from dcc.types import BoolTy, IntTy, TensorTy
+from dcc.types import BoolTy, ImageTy, IntTy, TensorTy
 
 MAX_LETS = 4000      # longer updates keep the one-strand code (C compile time)
 # Array probes (dcc_load_nbhd + sepdot: 6-wide kernels, vector and tensor images)
@@ -210,7 +212,7 @@ class LaneEmitter:
                 if p.then in self.varying or p.other in self.varying:
                     self.vary(p.dst)
                 else:
-                    self.sc.declare(p.dst, self.sc_type(p.dst))
+                    self.sc.declare(p.dst, ctype(p.dst.ty))
             tb += self.phi_moves(s.phis, "then")
             ob += self.phi_moves(s.phis, "other")
             out: list[C.CStmt] = [C.IfStmt(f"t{s.cond.id}", C.Block(tuple(tb)), C.Block(tuple(ob)))]
@@ -241,9 +243,6 @@ class LaneEmitter:
             out.append(C.IfStmt("!dcc_any(em)", C.Block((C.Line(f"goto {end};"),)), None))
         return out
 
-    def sc_type(self, t: ir.Temp) -> str:
-        from dcc.codegen_c.emit import ctype
-        return ctype(t.ty)
 
     def phi_moves(self, phis: tuple[ir.Phi, ...], side: str) -> list[C.CStmt]:
         out = []
@@ -258,10 +257,9 @@ class LaneEmitter:
         op, a = s.op, s.args
         d = self.vary(s.dst)
         k, n = self.kinds[s.dst]
-        L = lambda text: [C.Line(f"{d} = {text};")]      # noqa: E731
+        L = lambda text: [C.Line(f"{d} = {text};")]
         if s.attr("site") is not None:
             # checked int arithmetic (runtime/src/intops.c): its error names the strand
-            from dcc.codegen_c.emit import c_string
             xs = "".join(f", {self.v(x)}[l]" for x in a)
             call = f"dcc_{op}_ck(X, {c_string(str(s.attr('site')))}{xs})"
             # a lane whose operation fails stops (as one strand stops at its first error)
@@ -460,10 +458,10 @@ def lanes_code(mod: ir.Module) -> str | None:
     except NoLanes:
         return None
     images = sorted({s.slot.name for s in ir.walk(f.body) if isinstance(s, ir.GetSlot) and s.slot.kind == "input"
-                     and type(s.slot.ty).__name__ == "ImageTy"})
+                     and isinstance(s.slot.ty, ImageTy)})
     struct = ["typedef struct {"]
     for member, k, n in fields:
-        base, _, comp = member.partition("[")
+        base = member.partition("[")[0]
         struct.append(f"    {LANE_TYPE[k]} sv_{base}{f'[{n}]' if n else ''};")
     struct.append("    int dcc_unused;")
     struct.append("} dcc_lanes_t;")

@@ -20,7 +20,7 @@ import pytest
 
 from dcc.data import synth
 from tests.e2e.conftest import ROOT, Compiled, dcc
-from tests.e2e.test_features import CASES, H, SHAPE
+from tests.e2e.test_features import CASES, SHAPE, H
 from tests.e2e.test_float_accuracy import renderer_args, write_inputs
 
 PAPER = ROOT / "programs" / "paper"
