@@ -61,19 +61,19 @@ typedef long long dcc_v4di __attribute__((vector_size(32)));
 
 static inline dcc_lr dcc_splat_r(dcc_real x)
 {
-    dcc_lr v;
+    dcc_lr v = {0};
     for (int l = 0; l < DCC_LANES; l++) v[l] = x;
     return v;
 }
 static inline dcc_lw dcc_splat_w(double x)
 {
-    dcc_lw v;
+    dcc_lw v = {0};
     for (int l = 0; l < DCC_LANES; l++) v[l] = x;
     return v;
 }
 static inline dcc_li dcc_splat_i(dcc_int x)
 {
-    dcc_li v;
+    dcc_li v = {0};
     for (int l = 0; l < DCC_LANES; l++) v[l] = x;
     return v;
 }
@@ -118,7 +118,7 @@ static inline int dcc_any(dcc_lm m)
 #define DCC_LANE_FN(name, T, fn)                                                 \
     static inline T name(T a)                                                    \
     {                                                                            \
-        T r;                                                                     \
+        T r = a;                                                                 \
         for (int l = 0; l < DCC_LANES; l++) r[l] = fn(a[l]);                     \
         return r;                                                                \
     }
@@ -134,7 +134,7 @@ static inline dcc_lr dcc_lfloor(dcc_lr a)
 #else
 static inline dcc_lr dcc_lfloor(dcc_lr a)
 {
-    dcc_lr r;
+    dcc_lr r = a;
     for (int l = 0; l < DCC_LANES; l++) r[l] = DCC_MATH(floor)(a[l]);
     return r;
 }
@@ -156,7 +156,7 @@ static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
 #else
 static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
 {
-    dcc_lr r;
+    dcc_lr r = {0};
     for (int l = 0; l < DCC_LANES; l++) r[l] = m[l] ? data[off[l]] : (dcc_real)0;
     return r;
 }

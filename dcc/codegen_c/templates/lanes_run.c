@@ -35,7 +35,7 @@ static void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32
         }
         if (nlive == 0) break;
         X->self = id[0];
-        dcc_li rs;
+        dcc_li rs = dcc_splat_i(DCC_ACTIVE);
         dcc_lm fl = dcc_splat_b(0);
         uint32_t n = 0;
         for (;;) {
