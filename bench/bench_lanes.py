@@ -71,7 +71,6 @@ def args_for(prog: str) -> tuple[list[str], tuple]:
     if prog in ISSUE:
         a, orig = ISSUE[prog]
         return a.split(), orig
-    sys.path.insert(0, str(ROOT))
     from tests.e2e.test_float_accuracy import renderer_args
     return renderer_args(prog, 256), (None, None)
 

@@ -240,13 +240,16 @@ def uses(s: Stmt) -> tuple[Temp, ...]:
             return ()
 
 
-def always_exits(body: Body) -> bool:
-    """True when every path through body ends in an Exit or Return."""
+def always_exits(body: Body, kinds: tuple[str, ...] | None = None) -> bool:
+    """True when every path through body ends in an Exit or Return (with `kinds`:
+    in an Exit of one of those kinds)."""
     for s in body:
         match s:
-            case Exit() | Return():
-                return True
-            case If(then=t, other=o) if always_exits(t) and always_exits(o):
+            case Exit(kind=k):
+                return kinds is None or k in kinds
+            case Return():
+                return kinds is None
+            case If(then=t, other=o) if always_exits(t, kinds) and always_exits(o, kinds):
                 return True
     return False
 

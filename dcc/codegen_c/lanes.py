@@ -32,13 +32,14 @@ returns None.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 from dcc import ir
 from dcc.codegen_c import cast as C
 from dcc.codegen_c.emit import (
     BINOPS,
+    TEMPLATES,
     FuncEmitter,
+    _cname,
     c_string,
     ctype,
     slot_field,
@@ -139,13 +140,12 @@ class LaneEmitter:
         k = kind or lane_kind(t.ty)[0]
         return f"{SPLAT[k]}({name})"
 
-    def c(self, t: ir.Temp, i: int) -> str:
-        """Component i of a short vector or array operand, as lanes."""
-        name = f"t{t.id}[{i}]"
+    def c(self, t: ir.Temp, i: int | str) -> str:
+        """Component i (a number or a C expression) of a short vector or array
+        operand, as lanes."""
         if t in self.varying:
-            return name
-        k = lane_kind(t.ty)[0]
-        return f"{SPLAT[k]}({name})"
+            return f"t{t.id}[{i}]"
+        return f"{SPLAT[lane_kind(t.ty)[0]]}(t{t.id}[{i}])"
 
     # ------------------------------------------------------------ bodies
 
@@ -158,7 +158,7 @@ class LaneEmitter:
     def stmt(self, s: ir.Stmt, end: str) -> list[C.CStmt]:
         match s:
             case ir.Let(args=args):
-                if s.op == "const" or not any(a in self.varying for a in args):
+                if not any(a in self.varying for a in args):
                     if s.op in ("strand_get", "aget_dyn") or s.op.startswith(("dseq", "num_")):
                         raise NoLanes(s.op)
                     return self.sc.stmt(s)
@@ -200,8 +200,7 @@ class LaneEmitter:
         n = int(comp or 0) + 1
         prev = self.locals.get(base)
         self.locals[base] = (k, max(n, prev[1] if prev else 0) if comp else 0)
-        name = "lv_" + base.replace("'", "_p").replace("$", "_")
-        return f"{name}[{comp}]" if comp else name
+        return "lv_" + slot_field(slot.name)
 
     def if_(self, s: ir.If, end: str) -> list[C.CStmt]:
         exits = any(isinstance(x, ir.Exit) for x in ir.walk(s.then + s.other))
@@ -242,7 +241,6 @@ class LaneEmitter:
             self.gotos.add(end)
             out.append(C.IfStmt("!dcc_any(em)", C.Block((C.Line(f"goto {end};"),)), None))
         return out
-
 
     def phi_moves(self, phis: tuple[ir.Phi, ...], side: str) -> list[C.CStmt]:
         out = []
@@ -354,12 +352,6 @@ class LaneEmitter:
                 return self.eigen(s, d)
         raise NoLanes(op)
 
-    def arr(self, t: ir.Temp, i: str) -> str:
-        """Component i (a C expression) of an array operand, as lanes."""
-        if t in self.varying:
-            return f"t{t.id}[{i}]"
-        return f"{SPLAT[lane_kind(t.ty)[0]]}(t{t.id}[{i}])"
-
     def dot(self, a: ir.Temp, b: ir.Temp, n: int) -> str:
         """dcc_vdot{n}: the lane products summed left to right."""
         total = f"{self.c(a, 0)} * {self.c(b, 0)}"
@@ -392,9 +384,9 @@ class LaneEmitter:
     def sepdot(self, s: ir.Let, d: str, m: int) -> list[C.CStmt]:
         src, w = s.args
         ln = int(s.attr("len"))
-        inner = f"{d}[j] = {d}[j] + {self.arr(w, 'i')} * {self.arr(src, f'i * {m} + j')};"
+        inner = f"{d}[j] = {d}[j] + {self.c(w, 'i')} * {self.c(src, f'i * {m} + j')};"
         return [C.ForStmt(f"int j = 0; j < {m}; j++",
-                          C.Block((C.Line(f"{d}[j] = {self.arr(w, '0')} * {self.arr(src, 'j')};"),))),
+                          C.Block((C.Line(f"{d}[j] = {self.c(w, '0')} * {self.c(src, 'j')};"),))),
                 C.ForStmt(f"int i = 1; i < {ln}; i++",
                           C.Block((C.ForStmt(f"int j = 0; j < {m}; j++", C.Block((C.Line(inner),))),)))]
 
@@ -424,18 +416,6 @@ class LaneEmitter:
                 C.Line(f"for (int k = 0; k < {nd + nd * nd}; k++) {d}[k][l] = v[k];"))), None),)))]
 
 
-def _one_step(body: ir.Body) -> bool:
-    """Every path ends in stabilize or die: each strand runs one update (its work is
-    mostly its initialization), and the lanes would only cost compile time."""
-    for s in body:
-        match s:
-            case ir.Exit(kind=k):
-                return k != "continue"
-            case ir.If(then=th, other=o) if _one_step(th) and _one_step(o):
-                return True
-    return False
-
-
 def lanes_code(mod: ir.Module) -> str | None:
     """The lanes' state struct, its transfers, the lanes update and the lanes
     scheduler (C text), or None where the one-strand scheduler stays."""
@@ -446,7 +426,8 @@ def lanes_code(mod: ir.Module) -> str | None:
     for fn in (f, stab):
         if fn is not None and any(isinstance(s, ir.Print | ir.StrandLoop | ir.New | ir.Action) for s in ir.walk(fn.body)):
             return None
-    if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS or _one_step(f.body):
+    if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS \
+            or ir.always_exits(f.body, ("stabilize", "die")):
         return None
     if any(isinstance(s, ir.Let) and ((s.op == "nbhd_load" and s.dst.ty[1] > MAX_NBHD) or s.op == "awiden")
            for s in ir.walk(f.body)):
@@ -461,8 +442,7 @@ def lanes_code(mod: ir.Module) -> str | None:
                      and isinstance(s.slot.ty, ImageTy)})
     struct = ["typedef struct {"]
     for member, k, n in fields:
-        base = member.partition("[")[0]
-        struct.append(f"    {LANE_TYPE[k]} sv_{base}{f'[{n}]' if n else ''};")
+        struct.append(f"    {LANE_TYPE[k]} sv_{member}{f'[{n}]' if n else ''};")
     struct.append("    int dcc_unused;")
     struct.append("} dcc_lanes_t;")
     put, get = [], []
@@ -477,7 +457,7 @@ def lanes_code(mod: ir.Module) -> str | None:
                 get.append(f"    s->{m} = L->{m}[l];")
     locals_ = []
     for base, (k, n) in sorted(le.locals.items()):
-        name = "lv_" + base.replace("'", "_p").replace("$", "_")
+        name = "lv_" + _cname(base)
         locals_.append(C.Line(f"{LANE_TYPE[k]} {name}[{n}];" if n else f"{LANE_TYPE[k]} {name} = {{0}};"))
         if n:
             locals_.append(C.Line(f"memset({name}, 0, sizeof {name});"))
@@ -488,12 +468,10 @@ def lanes_code(mod: ir.Module) -> str | None:
     sig = ("static inline __attribute__((always_inline)) dcc_li dcc_strand_update_lanes("
            "const dcc_globals_t *restrict G, dcc_lanes_t *restrict L, dcc_ctx *X, dcc_lm em, "
            "const uint32_t *restrict ids, dcc_lm *restrict fl)")
-    ok = " && ".join(f"dcc_image_fits_lanes(&G->in_{n.replace(chr(39), '_p').replace('$', '_')})"
-                     for n in images) or "1"
-    templates = Path(__file__).parent / "templates"
+    ok = " && ".join(f"dcc_image_fits_lanes(&G->in_{_cname(n)})" for n in images) or "1"
     parts = [
-        (templates / "lanes.h").read_text(),
-        *([(templates / "eigen_lanes.h").read_text()] if le.eigen3 else []),
+        (TEMPLATES / "lanes.h").read_text(),
+        *([(TEMPLATES / "eigen_lanes.h").read_text()] if le.eigen3 else []),
         "/* ---- SIMD across strands (dcc/codegen_c/lanes.py) ---- */",
         "\n".join(struct),
         "static inline void dcc_lanes_put(dcc_lanes_t *L, int l, const dcc_strand_t *s)\n{",
@@ -508,6 +486,6 @@ def lanes_code(mod: ir.Module) -> str | None:
         '#pragma GCC diagnostic ignored "-Wuninitialized"',
         C.print_func(C.Func(sig, C.Block(tuple(body)))),
         '#pragma GCC diagnostic pop',
-        (templates / "lanes_run.c").read_text(),
+        (TEMPLATES / "lanes_run.c").read_text(),
     ]
     return "\n".join(parts)
