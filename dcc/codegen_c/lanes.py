@@ -50,12 +50,14 @@ from dcc.lowir.wide import WREAL
 from dcc.types import BoolTy, ImageTy, IntTy, TensorTy
 
 MAX_LETS = 4000      # longer updates keep the one-strand code (C compile time)
-# Array probes (dcc_load_nbhd + sepdot: 6-wide kernels, vector and tensor images)
-# in the lanes hold 8 neighbourhoods at once: c4hexic's 216 values of a scalar
-# image ran 2.5x faster, but vector images (648 values) and widened (double)
-# reductions measured 0.64-0.9x of one strand at a time on Sec. 5's renderers
-# (bench/bench_lanes.py): such updates keep the one-strand code.
-MAX_NBHD = 216
+# Array probes (dcc_load_nbhd + sepdot: 6-wide kernels, scalar, vector and tensor
+# images) stay lane by lane up to their first separable sums: each lane loads its
+# neighbourhood with dcc_load_nbhd into its own row of a lane-major array and
+# reduces it over the first axis with the one-strand dcc_sepdot (itself
+# vectorized along the rows); only the reduced values become lane vectors.
+# Gathering whole neighbourhoods into lane vectors (8 of 648 values for a vector
+# image, twice that widened to double) left L1: 0.64-0.9x of one strand at a time
+# on Sec. 5's renderers, and on c4hexic scalar renderers 0.7-1.1x of this.
 
 
 class NoLanes(Exception):
@@ -122,6 +124,10 @@ class LaneEmitter:
         self.labels = 0
         self.gotos: set[str] = set()
         self.eigen3 = False
+        # arrays stored lane by lane (T t[DCC_LANES][n]): neighbourhoods, and their
+        # widenings (not stored: the sums widen each value as they read it)
+        self.per_lane: dict[ir.Temp, str] = {}   # temp -> C element type
+        self.widened: dict[ir.Temp, ir.Temp] = {}
 
     # ------------------------------------------------------------ values
 
@@ -158,7 +164,7 @@ class LaneEmitter:
     def stmt(self, s: ir.Stmt, end: str) -> list[C.CStmt]:
         match s:
             case ir.Let(args=args):
-                if not any(a in self.varying for a in args):
+                if not any(a in self.varying or a in self.per_lane or a in self.widened for a in args):
                     if s.op in ("strand_get", "aget_dyn") or s.op.startswith(("dseq", "num_")):
                         raise NoLanes(s.op)
                     return self.sc.stmt(s)
@@ -253,6 +259,10 @@ class LaneEmitter:
 
     def let(self, s: ir.Let) -> list[C.CStmt]:
         op, a = s.op, s.args
+        if any(x in self.per_lane or x in self.widened for x in a):
+            return self.per_lane_use(s)
+        if op == "nbhd_load":
+            return self.per_lane_nbhd_load(s)
         d = self.vary(s.dst)
         k, n = self.kinds[s.dst]
         L = lambda text: [C.Line(f"{d} = {text};")]
@@ -346,8 +356,6 @@ class LaneEmitter:
                 return [C.Line(f"{d}[{i}] = {self.dot(w, r, n)};") for i, r in enumerate(rows)]
             case "sepdot":
                 return self.sepdot(s, d, n)
-            case "nbhd_load":
-                return self.nbhd_load(s, d, n)
             case "eigen2" | "eigen3":
                 return self.eigen(s, d)
         raise NoLanes(op)
@@ -390,12 +398,47 @@ class LaneEmitter:
                 C.ForStmt(f"int i = 1; i < {ln}; i++",
                           C.Block((C.ForStmt(f"int j = 0; j < {m}; j++", C.Block((C.Line(inner),))),)))]
 
-    def nbhd_load(self, s: ir.Let, d: str, n: int) -> list[C.CStmt]:
+    def per_lane_nbhd_load(self, s: ir.Let) -> list[C.CStmt]:
+        """Each lane's neighbourhood with dcc_load_nbhd, into its own row of
+        t[DCC_LANES][n] (lanes that do not load leave theirs unset)."""
         img, *corner = s.args
-        cs = [self.v(c) for c in corner] + ["dcc_splat_i(0)"] * (3 - len(corner))
+        name = f"t{s.dst.id}"
+        self.per_lane[s.dst] = "dcc_real"
+        self.decls[name] = f"dcc_real {name}[DCC_LANES][{s.dst.ty[1]}];"
+        cs = [f"{self.v(c)}[l]" for c in corner] + ["0"] * (3 - len(corner))
         ctl = "DCC_CTL_" + str(s.attr("ctl")).upper()
-        return [C.Line(f"dcc_lnbhd(t{img.id}, {len(corner)}, {int(s.attr('w'))}, {int(s.attr('ncomp'))}, "
-                       f"{ctl}, {', '.join(cs)}, em, {d});")]
+        call = (f"dcc_load_nbhd(t{img.id}, {len(corner)}, {int(s.attr('w'))}, {int(s.attr('ncomp'))}, {ctl}, "
+                f"{', '.join(cs)}, {name}[l]);")
+        return [C.ForStmt("int l = 0; l < DCC_LANES; l++", C.Block((C.IfStmt("em[l]", C.Block((C.Line(call),)), None),)))]
+
+    def per_lane_use(self, s: ir.Let) -> list[C.CStmt]:
+        """An operation on a lane-by-lane array: its widening (recorded, no code),
+        a component of it, or its first separable sum (the one-strand dcc_sepdot
+        per lane, with that lane's weights; the m sums become lane vectors)."""
+        src = s.args[0]
+        if s.op == "awiden" and src in self.per_lane:
+            self.widened[s.dst] = src
+            return []
+        base = self.widened.get(src, src)
+        wide = src in self.widened
+        if s.op == "aget":
+            d = self.vary(s.dst)
+            cast = "(double)" if wide else ""
+            return [C.Line(f"for (int l = 0; l < DCC_LANES; l++) "
+                           f"{d}[l] = em[l] ? {cast}t{base.id}[l][{int(s.attr('i'))}] : 0;")]
+        if s.op != "sepdot" or any(x in self.per_lane or x in self.widened for x in s.args[1:]):
+            raise NoLanes(f"{s.op} of a neighbourhood")
+        w = s.args[1]
+        d = self.vary(s.dst)
+        m, ln = s.dst.ty[1], int(s.attr("len"))
+        et = "double" if s.dst.ty[0] == "warray" else "dcc_real"
+        fn = "dcc_sepdot_widen" if wide else ("dcc_sepdot_wide" if et == "double" else "dcc_sepdot")
+        wl = f"t{w.id}[i][l]" if w in self.varying else f"t{w.id}[i]"
+        return [C.ForStmt("int l = 0; l < DCC_LANES; l++", C.Block((C.IfStmt("em[l]", C.Block((
+            C.Line(f"{et} wl[{ln}], sl[{m}];"),
+            C.Line(f"for (int i = 0; i < {ln}; i++) wl[i] = {wl};"),
+            C.Line(f"{fn}(t{base.id}[l], wl, {m}, {ln}, sl);"),
+            C.Line(f"for (int j = 0; j < {m}; j++) {d}[j][l] = sl[j];"))), None),)))]
 
     def eigen(self, s: ir.Let, d: str) -> list[C.CStmt]:
         nd = 2 if s.op == "eigen2" else 3
@@ -428,9 +471,6 @@ def lanes_code(mod: ir.Module) -> str | None:
             return None
     if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS \
             or ir.always_exits(f.body, ("stabilize", "die")):
-        return None
-    if any(isinstance(s, ir.Let) and ((s.op == "nbhd_load" and s.dst.ty[1] > MAX_NBHD) or s.op == "awiden")
-           for s in ir.walk(f.body)):
         return None
     try:
         fields = state_fields(mod)

@@ -25,11 +25,14 @@ from tests.e2e.test_float_accuracy import renderer_args, write_inputs
 
 PAPER = ROOT / "programs" / "paper"
 FEATURES = ROOT / "programs" / "features"
-PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA")
-# the feature renderers of scalar images (c4hexic: 216-value neighbourhoods); those of
-# vector and tensor images, the widened (double) reductions and the crease-line
-# renderer's 8,500-operation update keep one strand at a time (dcc.codegen_c.lanes)
-FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface")
+PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA",
+                   "sec52_mode", "sec54_q", "sec54_sh")
+# every feature renderer but the crease-line one (its 8,500-operation update keeps
+# one strand at a time, dcc.codegen_c.lanes.MAX_LETS): scalar, vector and tensor
+# images, c4hexic neighbourhoods of 216, 648 and 1944 values, sums widened to double
+FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface",
+                     "mode_ridge_line", "q_ridge_line", "sujudi_haimes", "fa_iso", "fa_ridge_line",
+                     "fa_ridge_surface", "fa_maximal_line", "fa_minimal_surface")
 RES = 48
 
 

@@ -167,32 +167,3 @@ static inline int dcc_image_fits_lanes(const dcc_image *img)
 {
     return (double)img->ncomp * img->size[0] * img->size[1] * img->size[2] < 2147483647.0;
 }
-/* dcc_load_nbhd in the lanes: the w^d neighbourhood of each lane's corner
- * (c0, c1, c2), laid out [x][y][z][c] as one lane vector per value, gathered
- * straight from the image (no lane's values pass through memory one by one);
- * lanes off in m load nothing */
-static __attribute__((noinline, unused)) void dcc_lnbhd(const dcc_image *restrict img, int d, int w, int nc,
-                                                       int ctl, dcc_li c0, dcc_li c1, dcc_li c2, dcc_lm m,
-                                                       dcc_lr *restrict out)
-{
-    dcc_li ix[8], iy[8], iz[8];
-    int wy = d > 1 ? w : 1, wz = d > 2 ? w : 1;
-    for (int k = 0; k < w; k++) {
-        for (int l = 0; l < DCC_LANES; l++) {
-            ix[k][l] = dcc_ctl_index(ctl, c0[l] + k, img->size[0]);
-            iy[k][l] = d > 1 ? dcc_ctl_index(ctl, c1[l] + k, img->size[1]) : 0;
-            iz[k][l] = d > 2 ? dcc_ctl_index(ctl, c2[l] + k, img->size[2]) : 0;
-        }
-    }
-    dcc_int sy = nc * img->size[0], sz = sy * img->size[1];
-    for (int z = 0; z < wz; z++)
-        for (int y = 0; y < wy; y++) {
-            dcc_li row = dcc_bl_i(m, iz[z] * sz + iy[y] * sy, dcc_splat_i(0));
-            for (int x = 0; x < w; x++) {
-                dcc_li base = row + dcc_bl_i(m, ix[x] * nc, dcc_splat_i(0));
-                dcc_lr *o = out + ((size_t)(x * wy + y) * (size_t)wz + (size_t)z) * (size_t)nc;
-                for (int c = 0; c < nc; c++)
-                    o[c] = dcc_lgather(img->data + c, base, m);
-            }
-        }
-}

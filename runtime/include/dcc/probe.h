@@ -57,23 +57,26 @@ static __attribute__((noinline, unused)) void dcc_load_nbhd(const dcc_image *res
 /* out[j] = sum_i w[i] * in[i][j] for j < m, i < len (the reduction over the
  * slowest axis of in[len][m]), each sum left to right: dcc_sepdot in dcc_real,
  * dcc_sepdot_wide in double (the probes that feed formulas evaluated in double). */
-#define DCC_SEPDOT(name, T)                                                                    \
-  static __attribute__((noinline, unused)) void name(const T *restrict in, const T *restrict w, \
+#define DCC_SEPDOT(name, S, T)                                                                 \
+  static __attribute__((noinline, unused)) void name(const S *restrict in, const T *restrict w, \
                                                      int m, int len, T *restrict out)           \
   {                                                                                            \
     const T w0 = w[0];                                                                         \
     for (int j = 0; j < m; j++)                                                                \
-      out[j] = w0 * in[j];                                                                     \
+      out[j] = w0 * (T)in[j];                                                                  \
     for (int i = 1; i < len; i++) {                                                            \
       const T wi = w[i];                                                                       \
-      const T *p = in + (size_t)i * (size_t)m;                                                 \
+      const S *p = in + (size_t)i * (size_t)m;                                                 \
       for (int j = 0; j < m; j++) {                                                            \
-        T t = wi * p[j];                                                                       \
+        T t = wi * (T)p[j];                                                                    \
         out[j] = out[j] + t;                                                                   \
       }                                                                                        \
     }                                                                                          \
   }
-DCC_SEPDOT(dcc_sepdot, dcc_real)
-DCC_SEPDOT(dcc_sepdot_wide, double)
+DCC_SEPDOT(dcc_sepdot, dcc_real, dcc_real)
+DCC_SEPDOT(dcc_sepdot_wide, double, double)
+/* dcc_sepdot_wide of the neighbourhood widened to double, each value widened as it
+ * is read (exact: the same sums as widening the array first). */
+DCC_SEPDOT(dcc_sepdot_widen, dcc_real, double)
 
 #endif /* DCC_PROBE_H */
