@@ -6,9 +6,10 @@ built twice, with the lanes (the default) and with --no-lanes
 and must write byte-identical images: the lanes perform the same IEEE operations
 in the same order.  The scenes shade many samples (fStrTh 0 for the Appendix A
 style renderers) so that every branch of the update runs in some lanes and not
-in others.  Also covered: double builds, the portable (SSE2) build, two
-threads, the step limit of snapshots, strands that die, and a program the
-lanes do not cover (it keeps the one-strand scheduler)."""
+in others.  Also covered: double builds (4 lanes with AVX), the portable
+(SSE2) builds (4 float lanes, 2 double lanes), two threads, the step limit of
+snapshots, strands that die, and a program the lanes do not cover (it keeps the
+one-strand scheduler)."""
 
 from __future__ import annotations
 
@@ -90,7 +91,8 @@ def test_feature_renderers_give_the_same_bits(inputs, name):
 
 
 @pytest.mark.parametrize("prog,extra", [("fig2", ("--double",)), ("sec41_ridge_line", ("--double",)),
-                                        ("fig2", ("--portable",)), ("appA", ("--double",))])
+                                        ("fig2", ("--portable",)), ("appA", ("--double",)),
+                                        ("sec41_ridge_line", ("--double", "--portable"))])
 def test_double_and_portable_builds_give_the_same_bits(inputs, prog, extra):
     tag = prog + "".join(e.strip("-") for e in extra)
     pair = build_pair(PAPER / f"{prog}.diderot", inputs, tag, *extra)

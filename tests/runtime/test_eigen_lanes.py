@@ -118,7 +118,8 @@ def test_lanes_eigensolver_gives_the_scalar_bits(driver):
     ms = matrices(precision)
     rng = np.random.default_rng(3)
     lines, on_count = [], 0
-    # each batch of lanes (8 with AVX, 4 in the portable build) mixes categories;
+    # each batch of lanes (float/double: 8/4 with AVX, 4/2 in the portable build)
+    # mixes categories;
     # about one lane in six is off
     order = rng.permutation(len(ms))
     for g in range(0, len(order) - 7, 8):
@@ -129,5 +130,5 @@ def test_lanes_eigensolver_gives_the_scalar_bits(driver):
     r = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True)
     last = r.stdout.strip().splitlines()[-1].split()
     groups, compared, differ, lanes = int(last[1]), int(last[3]), int(last[5]), int(last[7])
-    assert lanes in (4, 8) and groups == len(lines) // lanes and compared == on_count and compared > 500
+    assert lanes in (2, 4, 8) and groups == len(lines) // lanes and compared == on_count and compared > 500
     assert differ == 0, r.stdout

@@ -4,10 +4,15 @@
  * the width of dcc_real.  Every helper does per lane what the one-strand code
  * does (the same IEEE operation), so the lanes give the same bits. */
 #ifndef DCC_LANES
-#ifdef __AVX__
+/* as many lanes of dcc_real as the target's vectors hold (at most 8): wider
+ * generic vectors live in memory and their compares become scalar code (8 double
+ * lanes with AVX2 and 4 with SSE2 ran slower than one strand at a time) */
+#if defined(__AVX512F__) || (defined(__AVX__) && !defined(DCC_DOUBLE))
 #define DCC_LANES 8
-#else /* 128-bit vectors (the portable build): wider lanes cost gcc minutes */
+#elif defined(__AVX__) || !defined(DCC_DOUBLE)
 #define DCC_LANES 4
+#else
+#define DCC_LANES 2
 #endif
 #endif
 #include <stdint.h>
