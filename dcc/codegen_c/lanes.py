@@ -58,6 +58,10 @@ MAX_LETS = 4000      # longer updates keep the one-strand code (C compile time)
 # Gathering whole neighbourhoods into lane vectors (8 of 648 values for a vector
 # image, twice that widened to double) left L1: 0.64-0.9x of one strand at a time
 # on Sec. 5's renderers, and on c4hexic scalar renderers 0.7-1.1x of this.
+# Lane by lane, neighbourhoods of more than MAX_NBHD values (tensor images: 1944)
+# hold DCC_LANES of them at once, more than L1: the FA renderers ran 1.25x slower
+# than one strand at a time, and keep that.
+MAX_NBHD = 648
 
 
 class NoLanes(Exception):
@@ -469,8 +473,9 @@ def lanes_code(mod: ir.Module) -> str | None:
     for fn in (f, stab):
         if fn is not None and any(isinstance(s, ir.Print | ir.StrandLoop | ir.New | ir.Action) for s in ir.walk(fn.body)):
             return None
-    if sum(1 for s in ir.walk(f.body) if isinstance(s, ir.Let)) > MAX_LETS \
-            or ir.always_exits(f.body, ("stabilize", "die")):
+    lets = [s for s in ir.walk(f.body) if isinstance(s, ir.Let)]
+    if len(lets) > MAX_LETS or ir.always_exits(f.body, ("stabilize", "die")) \
+            or any(s.op == "nbhd_load" and s.dst.ty[1] > MAX_NBHD for s in lets):
         return None
     try:
         fields = state_fields(mod)

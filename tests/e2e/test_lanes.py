@@ -28,12 +28,12 @@ PAPER = ROOT / "programs" / "paper"
 FEATURES = ROOT / "programs" / "features"
 PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA",
                    "sec52_mode", "sec54_q", "sec54_sh")
-# every feature renderer but the crease-line one (its 8,500-operation update keeps
-# one strand at a time, dcc.codegen_c.lanes.MAX_LETS): scalar, vector and tensor
-# images, c4hexic neighbourhoods of 216, 648 and 1944 values, sums widened to double
+# the feature renderers of scalar and vector images (c4hexic neighbourhoods of 216
+# and 648 values, sums widened to double); the crease-line renderer's 8,500-operation
+# update and the tensor images' 1944-value neighbourhoods keep one strand at a time
+# (dcc.codegen_c.lanes.MAX_LETS, MAX_NBHD)
 FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface",
-                     "mode_ridge_line", "q_ridge_line", "sujudi_haimes", "fa_iso", "fa_ridge_line",
-                     "fa_ridge_surface", "fa_maximal_line", "fa_minimal_surface")
+                     "mode_ridge_line", "q_ridge_line", "sujudi_haimes")
 RES = 48
 
 
