@@ -389,6 +389,8 @@ class LaneEmitter:
     def vload_row(self, s: ir.Let, d: str, n: int) -> list[C.CStmt]:
         img, ix, iy, iz = s.args
         off = self.offset(f"t{img.id}", self.v(ix), self.v(iy), self.v(iz))
+        if n in (2, 4):
+            return [C.Line(f"dcc_lrows{n}(t{img.id}->data, {off}, em, {d});")]
         out: list[C.CStmt] = [C.Line(f"dcc_li o = {off};")]
         out += [C.Line(f"{d}[{k}] = dcc_lgather(t{img.id}->data + {k}, o, em);") for k in range(n)]
         return [C.Block(tuple(out))]

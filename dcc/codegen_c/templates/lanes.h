@@ -166,6 +166,58 @@ static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
     return r;
 }
 #endif
+/* The rows of n (2 or 4) voxel values at off[l] as n lane vectors: with 8 float
+ * lanes, eight row loads and a transposition (the row's gathers are microcoded
+ * on AMD's cores; the lanes that do not load have offset 0 and read the image's
+ * first values, which no lane uses), elsewhere n gathers. */
+#if DCC_LANES == 8 && !defined(DCC_DOUBLE) && defined(__has_builtin)
+#if __has_builtin(__builtin_shufflevector)
+#define DCC_ROWS 1
+#endif
+#endif
+#ifdef DCC_ROWS
+typedef float dcc_f4 __attribute__((vector_size(16)));
+typedef float dcc_f2 __attribute__((vector_size(8)));
+static inline void dcc_lrows4(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr *out)
+{
+    (void)m;
+    dcc_f4 r[8];
+    for (int l = 0; l < 8; l++) memcpy(&r[l], data + off[l], sizeof r[l]);
+    dcc_lr a0 = __builtin_shufflevector(r[0], r[4], 0, 1, 2, 3, 4, 5, 6, 7);
+    dcc_lr a1 = __builtin_shufflevector(r[1], r[5], 0, 1, 2, 3, 4, 5, 6, 7);
+    dcc_lr a2 = __builtin_shufflevector(r[2], r[6], 0, 1, 2, 3, 4, 5, 6, 7);
+    dcc_lr a3 = __builtin_shufflevector(r[3], r[7], 0, 1, 2, 3, 4, 5, 6, 7);
+    dcc_lr t0 = __builtin_shufflevector(a0, a1, 0, 8, 1, 9, 4, 12, 5, 13);
+    dcc_lr t1 = __builtin_shufflevector(a0, a1, 2, 10, 3, 11, 6, 14, 7, 15);
+    dcc_lr t2 = __builtin_shufflevector(a2, a3, 0, 8, 1, 9, 4, 12, 5, 13);
+    dcc_lr t3 = __builtin_shufflevector(a2, a3, 2, 10, 3, 11, 6, 14, 7, 15);
+    out[0] = __builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13);
+    out[1] = __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15);
+    out[2] = __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13);
+    out[3] = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
+}
+static inline void dcc_lrows2(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr *out)
+{
+    (void)m;
+    dcc_f2 r[8];
+    for (int l = 0; l < 8; l++) memcpy(&r[l], data + off[l], sizeof r[l]);
+    dcc_f4 p0 = __builtin_shufflevector(r[0], r[1], 0, 1, 2, 3), p1 = __builtin_shufflevector(r[2], r[3], 0, 1, 2, 3);
+    dcc_f4 p2 = __builtin_shufflevector(r[4], r[5], 0, 1, 2, 3), p3 = __builtin_shufflevector(r[6], r[7], 0, 1, 2, 3);
+    dcc_lr a = __builtin_shufflevector(p0, p1, 0, 1, 2, 3, 4, 5, 6, 7);
+    dcc_lr b = __builtin_shufflevector(p2, p3, 0, 1, 2, 3, 4, 5, 6, 7);
+    out[0] = __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
+    out[1] = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+}
+#else
+static inline void dcc_lrows4(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr *out)
+{
+    for (int k = 0; k < 4; k++) out[k] = dcc_lgather(data + k, off, m);
+}
+static inline void dcc_lrows2(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr *out)
+{
+    for (int k = 0; k < 2; k++) out[k] = dcc_lgather(data + k, off, m);
+}
+#endif
 /* the lanes compute voxel offsets in dcc_int: an image of 2^31 values or more
  * runs one strand at a time */
 static inline int dcc_image_fits_lanes(const dcc_image *img)
