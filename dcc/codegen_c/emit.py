@@ -716,9 +716,14 @@ def emit_module(mod: ir.Module, source_name: str, with_main: bool = True) -> str
         parts.append(UNIT_MARK)
         parts.append(C.print_func(C.Func(sig, C.Block(tuple(C.Line(u) for u in unused) + tuple(body)))))
         parts.append("")
+    from dcc.codegen_c.lanes import lanes_code
+    lanes = lanes_code(mod)
+    if lanes is not None:
+        protos.append(lanes.head)
+        parts += [UNIT_MARK, lanes.unit, ""]
     parts[protos_at:protos_at] = protos
     parts.append(MAIN_MARK)
-    parts.append(_main(mod, source_name, with_main))
+    parts.append(_main(mod, source_name, with_main, lanes is not None))
     return "\n".join(parts) + "\n"
 
 
@@ -737,7 +742,7 @@ def _cname(n: str) -> str:
 ARG_KIND = {BoolTy: "DCC_ARG_BOOL", IntTy: "DCC_ARG_INT", StringTy: "DCC_ARG_STRING"}
 
 
-def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
+def _main(mod: ir.Module, source_name: str, with_main: bool = True, lanes: bool = False) -> str:
     img_defaults: dict[str, str] = mod.info.get("image_defaults", {})
     seq_defaults: dict[str, tuple] = mod.info.get("seq_defaults", {})
     loads = [(_cname(i.slot.name), i.slot.ty, i.slot.name in img_defaults, i)
@@ -766,8 +771,6 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
     pos_dim = int(mod.info.get("pos_dim", 0))
     has_global = mod.func("global_update") is not None
     has_start = mod.func("global_start") is not None
-    from dcc.codegen_c.lanes import lanes_code
-    lanes = lanes_code(mod)
     tpl = (TEMPLATES / "program.c").read_text() + ((TEMPLATES / "main.c").read_text() if with_main else "")
     repl = {
         "SOURCE": c_string(source_name),
@@ -810,7 +813,6 @@ def _main(mod: ir.Module, source_name: str, with_main: bool = True) -> str:
         "WRITE_CALLS": "\n".join(f"        case {i}: r = dcc_write_output_{i}(prog, S, sel, nout, ext, path, suffix); break;"
                                  for i in range(len(outputs))),
         "SNAPSHOT": "1" if mod.info.get("snapshot") else "0",
-        "LANES": lanes or "",
         "RUN_BLOCK": "dcc_run_block_lanes" if lanes else "dcc_run_block",
     }
     for k, v in repl.items():

@@ -32,6 +32,7 @@ returns None.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from dcc import ir
 from dcc.codegen_c import cast as C
@@ -49,7 +50,10 @@ from dcc.lowir.from_mid import shape_of
 from dcc.lowir.wide import WREAL
 from dcc.types import BoolTy, ImageTy, IntTy, TensorTy
 
-MAX_LETS = 4000      # longer updates keep the one-strand code (C compile time)
+# Longer updates keep the one-strand code: C compile time.  The lanes update of
+# Sec. 5.2's mode renderer (2,900 LowIR operations) took gcc 4.5 s, and the whole
+# cold compile 5.4 s, over the 5 s every program of programs/ compiles in (issue 6)
+MAX_LETS = 2500
 # Array probes (dcc_load_nbhd + sepdot: 6-wide kernels, scalar, vector and tensor
 # images) stay lane by lane up to their first separable sums: each lane loads its
 # neighbourhood with dcc_load_nbhd into its own row of a lane-major array and
@@ -465,9 +469,8 @@ class LaneEmitter:
                 C.Line(f"for (int k = 0; k < {nd + nd * nd}; k++) {d}[k][l] = v[k];"))), None),)))]
 
 
-def lanes_code(mod: ir.Module) -> str | None:
-    """The lanes' state struct, its transfers, the lanes update and the lanes
-    scheduler (C text), or None where the one-strand scheduler stays."""
+def lanes_code(mod: ir.Module) -> LanesCode | None:
+    """The lanes' C text, or None where the one-strand scheduler stays."""
     f = mod.func("update")
     if f is None or mod.info.get("bsp") or mod.info.get("no_lanes"):
         return None
@@ -516,11 +519,17 @@ def lanes_code(mod: ir.Module) -> str | None:
            "const dcc_globals_t *restrict G, dcc_lanes_t *restrict L, dcc_ctx *X, dcc_lm em, "
            "const uint32_t *restrict ids, dcc_lm *restrict fl)")
     ok = " && ".join(f"dcc_image_fits_lanes(&G->in_{_cname(n)})" for n in images) or "1"
-    parts = [
+    run = (TEMPLATES / "lanes_run.c").read_text()
+    run_sig = "DCC_FN void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)"
+    head = [
         (TEMPLATES / "lanes.h").read_text(),
         *([(TEMPLATES / "eigen_lanes.h").read_text()] if le.eigen3 else []),
         "/* ---- SIMD across strands (dcc/codegen_c/lanes.py) ---- */",
         "\n".join(struct),
+        run_sig + ";",
+        "DCC_FN void dcc_run_block(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit);",
+    ]
+    unit = [
         "static inline void dcc_lanes_put(dcc_lanes_t *L, int l, const dcc_strand_t *s)\n{",
         *put, "}",
         "static inline void dcc_lanes_get(const dcc_lanes_t *L, int l, dcc_strand_t *s)\n{",
@@ -533,6 +542,19 @@ def lanes_code(mod: ir.Module) -> str | None:
         '#pragma GCC diagnostic ignored "-Wuninitialized"',
         C.print_func(C.Func(sig, C.Block(tuple(body)))),
         '#pragma GCC diagnostic pop',
-        (TEMPLATES / "lanes_run.c").read_text(),
+        run.replace("static void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)",
+                    run_sig),
     ]
-    return "\n".join(parts)
+    return LanesCode("\n".join(head), "\n".join(unit))
+
+
+@dataclass(frozen=True)
+class LanesCode:
+    """The lanes' C text in the two places dcc.codegen_c.emit puts it: `head`
+    (lane types and helpers, the lanes' state struct, the schedulers' prototypes:
+    before the generated functions, in every translation unit of a split build)
+    and `unit` (the transfers of state, the lanes update and the lanes scheduler,
+    which inlines it: a function of its own, which a split build compiles beside
+    the one-strand update, gcc's other large function)."""
+    head: str
+    unit: str

@@ -26,14 +26,13 @@ from tests.e2e.test_float_accuracy import renderer_args, write_inputs
 
 PAPER = ROOT / "programs" / "paper"
 FEATURES = ROOT / "programs" / "features"
-PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA",
-                   "sec52_mode", "sec54_q", "sec54_sh")
-# the feature renderers of scalar and vector images (c4hexic neighbourhoods of 216
-# and 648 values, sums widened to double); the crease-line renderer's 8,500-operation
-# update and the tensor images' 1944-value neighbourhoods keep one strand at a time
-# (dcc.codegen_c.lanes.MAX_LETS, MAX_NBHD)
+PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA", "sec54_q")
+# the feature renderers of scalar images and the Q-criterion one (c4hexic
+# neighbourhoods of 216 and 648 values); updates of more than 2,500 operations
+# (Hessian mode, Sujudi-Haimes, crease lines) and the tensor images' 1944-value
+# neighbourhoods keep one strand at a time (dcc.codegen_c.lanes.MAX_LETS, MAX_NBHD)
 FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface",
-                     "mode_ridge_line", "q_ridge_line", "sujudi_haimes")
+                     "q_ridge_line")
 RES = 48
 
 
@@ -153,6 +152,42 @@ def test_strands_that_die_and_stabilize_at_different_steps(tmp_path):
                 want.append(x + k)
                 break
     assert np.allclose(y, want, rtol=1e-15, atol=0)
+
+
+WIDE = """
+input image(3)[] img = image("mobius.nrrd");
+field#4(3)[] F = c4hexic ⊛ img;
+field#2(3)[3,3] E = ∇⊗∇F - identity[3]*trace(∇⊗∇F)/3;
+field#2(3)[] M = 3*sqrt(6)*det(E/|E|);
+strand s(int i, int j) {
+  output real m = 0;
+  output real n = 0;
+  vec3 x = [-0.6 + 0.04*i, -0.5 + 0.035*j, -0.3];
+  int k = 0;
+  update {
+    k += 1;
+    x += [0.013, -0.007, 0.021];
+    if (!inside(x, F)) { stabilize; }
+    if (|∇F(x)| > 0.5 && k % 3 == 0) { m += M(x); n += 1; }
+    if (k > 20 + (i + j) % 7) { stabilize; }
+  }
+}
+initially [ s(i, j) | j in 0..29, i in 0..29 ];
+"""
+
+
+def test_sums_widened_to_double(inputs):
+    """Sec. 5.2's mode (4th derivatives, c4hexic) is a formula evaluated in double:
+    its probe's sums over x are widened as each lane reads its neighbourhood
+    (dcc_sepdot_widen).  Strands march a few steps, leave the volume or stop at
+    different steps, and sum the mode where the gradient is large; each mode is
+    in [-1, 1]."""
+    src = inputs / "wide.diderot"
+    src.write_text(WIDE)
+    pair = build_pair(src, inputs, "wide")
+    m, n = same_outputs(pair, inputs, "wide", [], outputs=("o-m", "o-n"))
+    assert n.sum() > 300 and np.all(np.abs(m) <= n + 1e-6)
+    assert np.any(np.abs(m) > 0.5 * n)
 
 
 def test_program_the_lanes_do_not_cover_keeps_one_strand(tmp_path):

@@ -74,7 +74,7 @@ static void dcc_step_block(dcc_ctx *X, uint32_t begin, uint32_t end)
 #else
 /* Strands that read no other strand's state and no changing global run each
  * to completion (or the step limit), independently. */
-static void dcc_run_block(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)
+DCC_FN void dcc_run_block(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)
 {
     const dcc_globals_t *G = X->G;
     dcc_strand_t *S = X->out;
@@ -98,7 +98,6 @@ static void dcc_run_block(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t lim
     }
 }
 #define DCC_STEP_BLOCK NULL
-@@LANES@@
 #define DCC_RUN_BLOCK @@RUN_BLOCK@@
 #endif
 
