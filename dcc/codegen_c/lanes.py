@@ -132,10 +132,14 @@ class LaneEmitter:
         self.labels = 0
         self.gotos: set[str] = set()
         self.eigen3 = False
-        # arrays stored lane by lane (T t[DCC_LANES][n]): neighbourhoods, and their
-        # widenings (not stored: the sums widen each value as they read it)
-        self.per_lane: dict[ir.Temp, str] = {}   # temp -> C element type
+        # neighbourhoods stored lane by lane (dcc_real t[DCC_LANES][n]), and their
+        # widenings to double (not stored: the sums widen each value as they read it)
+        self.per_lane: set[ir.Temp] = set()
         self.widened: dict[ir.Temp, ir.Temp] = {}
+
+    def lane_major(self, t: ir.Temp) -> bool:
+        """A neighbourhood stored lane by lane, or its widening."""
+        return t in self.per_lane or t in self.widened
 
     # ------------------------------------------------------------ values
 
@@ -172,7 +176,7 @@ class LaneEmitter:
     def stmt(self, s: ir.Stmt, end: str) -> list[C.CStmt]:
         match s:
             case ir.Let(args=args):
-                if not any(a in self.varying or a in self.per_lane or a in self.widened for a in args):
+                if not any(a in self.varying or self.lane_major(a) for a in args):
                     if s.op in ("strand_get", "aget_dyn") or s.op.startswith(("dseq", "num_")):
                         raise NoLanes(s.op)
                     return self.sc.stmt(s)
@@ -267,7 +271,7 @@ class LaneEmitter:
 
     def let(self, s: ir.Let) -> list[C.CStmt]:
         op, a = s.op, s.args
-        if any(x in self.per_lane or x in self.widened for x in a):
+        if any(self.lane_major(x) for x in a):
             return self.per_lane_use(s)
         if op == "nbhd_load":
             return self.per_lane_nbhd_load(s)
@@ -395,9 +399,7 @@ class LaneEmitter:
         off = self.offset(f"t{img.id}", self.v(ix), self.v(iy), self.v(iz))
         if n in (2, 4):
             return [C.Line(f"dcc_lrows{n}(t{img.id}->data, {off}, em, {d});")]
-        out: list[C.CStmt] = [C.Line(f"dcc_li o = {off};")]
-        out += [C.Line(f"{d}[{k}] = dcc_lgather(t{img.id}->data + {k}, o, em);") for k in range(n)]
-        return [C.Block(tuple(out))]
+        return [C.Line(f"dcc_lgathers(t{img.id}->data, {off}, em, {n}, {d});")]
 
     def sepdot(self, s: ir.Let, d: str, m: int) -> list[C.CStmt]:
         src, w = s.args
@@ -413,7 +415,7 @@ class LaneEmitter:
         t[DCC_LANES][n] (lanes that do not load leave theirs unset)."""
         img, *corner = s.args
         name = f"t{s.dst.id}"
-        self.per_lane[s.dst] = "dcc_real"
+        self.per_lane.add(s.dst)
         self.decls[name] = f"dcc_real {name}[DCC_LANES][{s.dst.ty[1]}];"
         cs = [f"{self.v(c)}[l]" for c in corner] + ["0"] * (3 - len(corner))
         ctl = "DCC_CTL_" + str(s.attr("ctl")).upper()
@@ -436,7 +438,7 @@ class LaneEmitter:
             cast = "(double)" if wide else ""
             return [C.Line(f"for (int l = 0; l < DCC_LANES; l++) "
                            f"{d}[l] = em[l] ? {cast}t{base.id}[l][{int(s.attr('i'))}] : 0;")]
-        if s.op != "sepdot" or any(x in self.per_lane or x in self.widened for x in s.args[1:]):
+        if s.op != "sepdot" or any(self.lane_major(x) for x in s.args[1:]):
             raise NoLanes(f"{s.op} of a neighbourhood")
         w = s.args[1]
         d = self.vary(s.dst)
@@ -519,14 +521,12 @@ def lanes_code(mod: ir.Module) -> LanesCode | None:
            "const dcc_globals_t *restrict G, dcc_lanes_t *restrict L, dcc_ctx *X, dcc_lm em, "
            "const uint32_t *restrict ids, dcc_lm *restrict fl)")
     ok = " && ".join(f"dcc_image_fits_lanes(&G->in_{_cname(n)})" for n in images) or "1"
-    run = (TEMPLATES / "lanes_run.c").read_text()
-    run_sig = "DCC_FN void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)"
     head = [
         (TEMPLATES / "lanes.h").read_text(),
         *([(TEMPLATES / "eigen_lanes.h").read_text()] if le.eigen3 else []),
         "/* ---- SIMD across strands (dcc/codegen_c/lanes.py) ---- */",
         "\n".join(struct),
-        run_sig + ";",
+        "DCC_FN void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit);",
         "DCC_FN void dcc_run_block(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit);",
     ]
     unit = [
@@ -542,8 +542,7 @@ def lanes_code(mod: ir.Module) -> LanesCode | None:
         '#pragma GCC diagnostic ignored "-Wuninitialized"',
         C.print_func(C.Func(sig, C.Block(tuple(body)))),
         '#pragma GCC diagnostic pop',
-        run.replace("static void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)",
-                    run_sig),
+        (TEMPLATES / "lanes_run.c").read_text(),
     ]
     return LanesCode("\n".join(head), "\n".join(unit))
 

@@ -166,6 +166,11 @@ static inline dcc_lr dcc_lgather(const dcc_real *data, dcc_li off, dcc_lm m)
     return r;
 }
 #endif
+/* The rows of n voxel values at off[l] as n lane vectors, by n gathers */
+static inline void dcc_lgathers(const dcc_real *data, dcc_li off, dcc_lm m, int n, dcc_lr *out)
+{
+    for (int k = 0; k < n; k++) out[k] = dcc_lgather(data + k, off, m);
+}
 /* The rows of n (2 or 4) voxel values at off[l] as n lane vectors: with 8 float
  * lanes, eight row loads and a transposition (the row's gathers are microcoded
  * on AMD's cores; the lanes that do not load have offset 0 and read the image's
@@ -209,14 +214,8 @@ static inline void dcc_lrows2(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr
     out[1] = __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
 }
 #else
-static inline void dcc_lrows4(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr *out)
-{
-    for (int k = 0; k < 4; k++) out[k] = dcc_lgather(data + k, off, m);
-}
-static inline void dcc_lrows2(const dcc_real *data, dcc_li off, dcc_lm m, dcc_lr *out)
-{
-    for (int k = 0; k < 2; k++) out[k] = dcc_lgather(data + k, off, m);
-}
+#define dcc_lrows4(data, off, m, out) dcc_lgathers(data, off, m, 4, out)
+#define dcc_lrows2(data, off, m, out) dcc_lgathers(data, off, m, 2, out)
 #endif
 /* the lanes compute voxel offsets in dcc_int: an image of 2^31 values or more
  * runs one strand at a time */

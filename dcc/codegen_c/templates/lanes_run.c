@@ -5,7 +5,7 @@
  * the lanes of earlier strands run on (one strand at a time, they would have
  * finished first), so the block reports the error of its lowest failing
  * strand, as one strand at a time does (dcc_fail). */
-static void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)
+DCC_FN void dcc_run_block_lanes(dcc_ctx *X, uint32_t begin, uint32_t end, uint32_t limit)
 {
     const dcc_globals_t *G = X->G;
     if (!dcc_lanes_ok(G)) {
