@@ -50,10 +50,13 @@ from dcc.lowir.from_mid import shape_of
 from dcc.lowir.wide import WREAL
 from dcc.types import BoolTy, ImageTy, IntTy, TensorTy
 
-# Longer updates keep the one-strand code: C compile time.  The lanes update of
-# Sec. 5.2's mode renderer (2,900 LowIR operations) took gcc 4.5 s, and the whole
-# cold compile 5.4 s, over the 5 s every program of programs/ compiles in (issue 6)
-MAX_LETS = 2500
+# Longer updates keep the one-strand code: C compile time.  With 8 lanes of
+# widened doubles (AVX2: twice its width), the lanes update of Sec. 5.2's mode
+# renderer (2,900 LowIR operations) took gcc 4.5 s, over the 5 s every program of
+# programs/ compiles in (issue 6); with 4 lanes (DCC_WIDE_LANES) the whole cold
+# compile takes 3.2 s, Sujudi-Haimes' (3,070) 3.8-4.1 s, and Sec. 5.3's crease
+# renderer's (8,300) 7.5 s, which keeps one strand at a time
+MAX_LETS = 3500
 # Array probes (dcc_load_nbhd + sepdot: 6-wide kernels, scalar, vector and tensor
 # images) stay lane by lane up to their first separable sums: each lane loads its
 # neighbourhood with dcc_load_nbhd into its own row of a lane-major array and
@@ -521,7 +524,14 @@ def lanes_code(mod: ir.Module) -> LanesCode | None:
            "const dcc_globals_t *restrict G, dcc_lanes_t *restrict L, dcc_ctx *X, dcc_lm em, "
            "const uint32_t *restrict ids, dcc_lm *restrict fl)")
     ok = " && ".join(f"dcc_image_fits_lanes(&G->in_{_cname(n)})" for n in images) or "1"
+    # sums widened to double in a float build (formulas evaluated in double): as many
+    # lanes as the target's vectors hold doubles (lanes.h), so that each double
+    # value is one native vector.  A few double values (the ray distances that
+    # accumulate in double: dcc.lowir.widen_state) keep the float lanes: with 4
+    # lanes Appendix A's renderer ran as fast as one strand at a time
+    wide = any(s.op == "awiden" for s in lets)
     head = [
+        *(["#define DCC_WIDE_LANES 1"] if wide else []),
         (TEMPLATES / "lanes.h").read_text(),
         *([(TEMPLATES / "eigen_lanes.h").read_text()] if le.eigen3 else []),
         "/* ---- SIMD across strands (dcc/codegen_c/lanes.py) ---- */",

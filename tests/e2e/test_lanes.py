@@ -7,7 +7,8 @@ and must write byte-identical images: the lanes perform the same IEEE operations
 in the same order.  The scenes shade many samples (fStrTh 0 for the Appendix A
 style renderers) so that every branch of the update runs in some lanes and not
 in others.  Also covered: double builds (4 lanes with AVX), the portable
-(SSE2) builds (4 float lanes, 2 double lanes), two threads, the step limit of
+(SSE2) builds (4 float lanes, 2 double lanes, 2 lanes where sums widen to
+double), two threads, the step limit of
 snapshots, strands that die, and a program the lanes do not cover (it keeps the
 one-strand scheduler)."""
 
@@ -26,13 +27,15 @@ from tests.e2e.test_float_accuracy import renderer_args, write_inputs
 
 PAPER = ROOT / "programs" / "paper"
 FEATURES = ROOT / "programs" / "features"
-PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA", "sec54_q")
-# the feature renderers of scalar images and the Q-criterion one (c4hexic
-# neighbourhoods of 216 and 648 values); updates of more than 2,500 operations
-# (Hessian mode, Sujudi-Haimes, crease lines) and the tensor images' 1944-value
-# neighbourhoods keep one strand at a time (dcc.codegen_c.lanes.MAX_LETS, MAX_NBHD)
+PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge_line", "appA", "sec54_q",
+                   "sec52_mode", "sec54_sh")
+# the feature renderers of scalar images, the Q-criterion, Hessian mode and
+# Sujudi-Haimes ones (c4hexic neighbourhoods of 216 and 648 values; the last two
+# sum in double: 4 lanes with AVX2); the crease lines' updates of more than 3,500
+# operations and the tensor images' 1944-value neighbourhoods keep one strand at a
+# time (dcc.codegen_c.lanes.MAX_LETS, MAX_NBHD)
 FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface",
-                     "q_ridge_line")
+                     "q_ridge_line", "mode_ridge_line", "sujudi_haimes")
 RES = 48
 
 
@@ -176,16 +179,20 @@ initially [ s(i, j) | j in 0..29, i in 0..29 ];
 """
 
 
-def test_sums_widened_to_double(inputs):
+@pytest.mark.parametrize("extra", [(), ("--portable",)])
+def test_sums_widened_to_double(inputs, extra):
     """Sec. 5.2's mode (4th derivatives, c4hexic) is a formula evaluated in double:
     its probe's sums over x are widened as each lane reads its neighbourhood
-    (dcc_sepdot_widen).  Strands march a few steps, leave the volume or stop at
-    different steps, and sum the mode where the gradient is large; each mode is
-    in [-1, 1]."""
+    (dcc_sepdot_widen), and the update runs as many lanes as the target's vectors
+    hold doubles (DCC_WIDE_LANES: 4 with AVX, 2 with SSE2).  Strands march a few
+    steps, leave the volume or stop at different steps, and sum the mode where the
+    gradient is large; each mode is in [-1, 1]."""
     src = inputs / "wide.diderot"
     src.write_text(WIDE)
-    pair = build_pair(src, inputs, "wide")
-    m, n = same_outputs(pair, inputs, "wide", [], outputs=("o-m", "o-n"))
+    tag = "wide" + "".join(e.strip("-") for e in extra)
+    pair = build_pair(src, inputs, tag, *extra)
+    assert "#define DCC_WIDE_LANES" in (inputs / f"{tag}.c").read_text()
+    m, n = same_outputs(pair, inputs, tag, [], outputs=("o-m", "o-n"))
     assert n.sum() > 300 and np.all(np.abs(m) <= n + 1e-6)
     assert np.any(np.abs(m) > 0.5 * n)
 
