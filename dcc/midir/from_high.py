@@ -16,7 +16,9 @@ and replaces the probe by `Tensor(W, α + dx)` in the EIN, which is then an
 ordinary tensor expression.  Loads, weights and transforms are shared through
 a per-body table, so F(x), ∇F(x) and ∇⊗∇F(x) at one x share everything.
 An unguarded probe (no border control, no dominating `inside`) gets a
-`probe_ok` index test and yields NaN when its support leaves the image.
+`probe_ok` index test and yields NaN when its support leaves the image.  A
+probe of a border-controlled image that a dominating `inside` covers loads its
+neighbourhood without border control (every index is in range).
 Field-, kernel- and image-valued Lets that remain are dead and dropped.
 """
 
@@ -163,10 +165,11 @@ class Expander:
             pos = args[pr.pos]
             support = KERNELS[kname].support
             name = self.image_name(img)
-            # covered by border control, or by inside(pos, …) on this image with support >= ours
-            guarded = ctl != "none" or any(p == pos.id and i == name and sup >= support
-                                           for p, i, sup in facts)
-            site = ProbeSite(img, ctl, kname, pos, guarded)
+            # covered by inside(pos, …) on this image with support >= ours: every voxel
+            # of the support is in the image, and border control changes no index
+            # (the original's mid-opt/border-ctl: a plain load); or by border control
+            inside = any(p == pos.id and i == name and sup >= support for p, i, sup in facts)
+            site = ProbeSite(img, "none" if inside else ctl, kname, pos, inside or ctl != "none")
             w = self.probe(site, len(pr.e.dx), b, memo)
             params.append(E.TenParam(w.ty.shape))
             args.append(w)
