@@ -40,8 +40,10 @@ def test_latex_is_math_markup():
 
 
 def test_low_is_scalar_code():
+    """Scalar ops and the short-vector rows of voxels (the probe is unguarded:
+    its rows are border-controlled, clamped)."""
     text = dump("text", "low")
-    assert "img_load(" in text and "radd(" in text and "ein(" not in text
+    assert "vload_row(" in text and "ctl=safe" in text and "radd(" in text and "ein(" not in text
 
 
 @pytest.mark.parametrize("stage", ["high", "mid", "low"])

@@ -579,11 +579,19 @@ class FuncEmitter:
             case "vload_row":
                 img, ix, iy, iz = a
                 n = s.dst.ty[1]
-                addr = f"((size_t)({iz}) * {img}->size[1] + (size_t)({iy})) * {img}->size[0] + (size_t)({ix})"
+                row = f"((size_t)({iz}) * {img}->size[1] + (size_t)({iy})) * {img}->size[0]"
+                addr = f"{row} + (size_t)({ix})"
                 if n == vec_width(n):
-                    return f"dcc_vload{n}(&{img}->data[{addr}])"
-                lanes = ", ".join(f"{img}->data[{addr} + {k}]" for k in range(n))
-                return f"(dcc_vec{vec_width(n)}){{{lanes}}}"
+                    whole = f"dcc_vload{n}(&{img}->data[{addr}])"
+                else:
+                    whole = f"(dcc_vec{vec_width(n)}){{{', '.join(f'{img}->data[{addr} + {k}]' for k in range(n))}}}"
+                ctl = s.attr("ctl")
+                if ctl is None:
+                    return whole
+                # border control: whole where the row is inside the image, else value by value
+                fn = f"dcc_{ {'safe': 'clamp'}.get(str(ctl), str(ctl))}_index"
+                each = ", ".join(f"{img}->data[{row} + (size_t){fn}({ix} + {k}, {img}->size[0])]" for k in range(n))
+                return f"({ix} >= 0 && {ix} <= {img}->size[0] - {n} ? {whole} : (dcc_vec{vec_width(n)}){{{each}}})"
         raise InternalError(f"c: no C form for LowIR op '{op}'")
 
 

@@ -398,11 +398,31 @@ class LaneEmitter:
         return [C.Line(f"{d} = dcc_lgather(t{img.id}->data, {off}, em);")]
 
     def vload_row(self, s: ir.Let, d: str, n: int) -> list[C.CStmt]:
+        """A row of n voxels along x per lane: row loads (or gathers); with border
+        control, those where every lane's row is inside the image, else each lane
+        value by value through the index control."""
         img, ix, iy, iz = s.args
-        off = self.offset(f"t{img.id}", self.v(ix), self.v(iy), self.v(iz))
+        im = f"t{img.id}"
+        off = self.offset(im, self.v(ix), self.v(iy), self.v(iz))
         if n in (2, 4):
-            return [C.Line(f"dcc_lrows{n}(t{img.id}->data, {off}, em, {d});")]
-        return [C.Line(f"dcc_lgathers(t{img.id}->data, {off}, em, {n}, {d});")]
+            whole = C.Line(f"dcc_lrows{n}({im}->data, {off}, em, {d});")
+        else:
+            whole = C.Line(f"dcc_lgathers({im}->data, {off}, em, {n}, {d});")
+        ctl = s.attr("ctl")
+        if ctl is None:
+            return [whole]
+        fn = f"dcc_{ {'safe': 'clamp'}.get(str(ctl), str(ctl))}_index"
+        x = self.v(ix)
+        inside = f"__builtin_convertvector(({x} >= 0) & ({x} <= dcc_splat_i({im}->size[0] - {n})), dcc_lm)"
+
+        def lane(t: ir.Temp) -> str:
+            return f"t{t.id}[l]" if t in self.varying else f"t{t.id}"
+        each = C.ForStmt("int l = 0; l < DCC_LANES; l++", C.Block((C.IfStmt("em[l]", C.Block((
+            C.Line(f"size_t r = ((size_t){lane(iz)} * {im}->size[1] + (size_t){lane(iy)}) * {im}->size[0];"),
+            C.Line(f"for (int k = 0; k < {n}; k++) {d}[k][l] = {im}->data[r + (size_t){fn}({lane(ix)} + k, "
+                   f"{im}->size[0])];"))), None),)))
+        return [C.IfStmt(f"!dcc_any(em & ~{inside})", C.Block((whole,)),
+                         C.Block((C.Line(f"for (int k = 0; k < {n}; k++) {d}[k] = dcc_splat_r(0);"), each)))]
 
     def sepdot(self, s: ir.Let, d: str, m: int) -> list[C.CStmt]:
         src, w = s.args

@@ -564,10 +564,13 @@ class Lowerer:
                 coords = [idx[a][lanes[a]] for a in range(d)] + [zero] * (3 - d)
                 elems.append(lb.op(REAL, "img_load", (im, *coords), (("comp", c),)))
         lv = LV(shape + (2 * sup,) * d, tuple(elems))
-        if ctl == "none" and ncomp == 1 and sup <= 2:
+        if ncomp == 1 and sup <= 2:
             # x rows are contiguous: 2- and 4-lane rows map onto SSE registers (6-lane rows
-            # of bspln5/c4hexic measured over 2x slower as vectors, so they stay scalar)
-            self.nbhd[lv] = (im, idx, sup, d)
+            # of bspln5/c4hexic measured over 2x slower as vectors, so they stay scalar).
+            # With border control a row starts at the x index before control and
+            # loads whole where it is inside the image, value by value where not
+            x0 = lb.iadd(n.elems[0], lb.int(1 - sup))
+            self.nbhd[lv] = (im, idx, sup, d, x0, (("ctl", ctl),) if ctl != "none" else ())
         return lv
 
     def load_nbhd_array(self, im: ir.Temp, n: LV, sup: int, ctl: str, ncomp: int, d: int,
@@ -679,20 +682,20 @@ class Lowerer:
         polynomial piece of offset i + 1 − s); the y and z sums stay scalar.  Lane by
         lane and sum by sum this is the arithmetic of the scalar EIN unrolling, so the
         results are the same bits."""
-        im, idx, sup, d = self.nbhd[args[0]]
+        im, idx, sup, d, x0, rattrs = self.nbhd[args[0]]
         n = 2 * sup
         lanes, fx = self.wsrc[args[1]]
         wx = self.vpoly(lanes, fx, lb)
         zero = lb.int(0)
         if n in (2, 4) and d >= 2 and all(w in self.wsrc for w in args[2:1 + d]):
-            return LV((), (self.sep_sum_transposed(im, idx, d, n, wx, args, lb),))
+            return LV((), (self.sep_sum_transposed(im, idx, d, n, wx, x0, rattrs, args, lb),))
 
         def rows(fixed: dict[int, int]) -> ir.Temp:
             """The sum over the axes not yet fixed, outermost (z) first, x innermost."""
             axis = max((a for a in range(1, d) if a not in fixed), default=None)
             if axis is None:
-                coords = (idx[0][0],) + tuple(idx[a][fixed[a]] for a in range(1, d)) + (zero,) * (3 - d)
-                row = lb.op(("vec", n), "vload_row", (im, *coords))
+                coords = (x0,) + tuple(idx[a][fixed[a]] for a in range(1, d)) + (zero,) * (3 - d)
+                row = lb.op(("vec", n), "vload_row", (im, *coords), rattrs)
                 return lb.op(REAL, "vdot", (wx, row))
             acc = None
             for i in range(n):
@@ -702,8 +705,8 @@ class Lowerer:
 
         return LV((), (rows({}),))
 
-    def sep_sum_transposed(self, im: ir.Temp, idx: tuple, d: int, n: int, wx: ir.Temp, args: list[LV],
-                           lb: LowBuilder) -> ir.Temp:
+    def sep_sum_transposed(self, im: ir.Temp, idx: tuple, d: int, n: int, wx: ir.Temp, x0: ir.Temp,
+                           rattrs: tuple, args: list[LV], lb: LowBuilder) -> ir.Temp:
         """sep_sum with n (2 or 4) rows at a time: `vdott(w, r_0 .. r_{n-1})` is the
         vector of the n dots w·r_i (each lane the products summed left to right,
         computed as n vector products, a transpose and n − 1 vector sums), so the x
@@ -721,8 +724,8 @@ class Lowerer:
             if axis == 1:
                 def row(i: int) -> ir.Temp:
                     at = {**fixed, 1: i}
-                    coords = (idx[0][0],) + tuple(idx[a][at[a]] for a in range(1, d)) + (zero,) * (3 - d)
-                    return lb.op(vty, "vload_row", (im, *coords))
+                    coords = (x0,) + tuple(idx[a][at[a]] for a in range(1, d)) + (zero,) * (3 - d)
+                    return lb.op(vty, "vload_row", (im, *coords), rattrs)
                 parts = [row(i) for i in range(n)]
             else:
                 parts = [level(axis - 1, {**fixed, axis: i}) for i in range(n)]

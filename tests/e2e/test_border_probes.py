@@ -8,7 +8,8 @@ the padded image with the convolution formula (tests/oracles/probe_np.py), where
 every support is inside.  The strands' positions form a grid over 1.8 times the
 image's extent, x fastest, so neighbouring strands (the lanes of one vector)
 are all inside, all across the border, or mixed: voxel rows that the generated
-code loads whole where they are inside and voxel by voxel where they cross it.
+code loads whole where they are inside and voxel by voxel where they cross it
+(for every lane, where one lane's row crosses it).
 """
 
 from __future__ import annotations
@@ -83,8 +84,9 @@ def test_border_controlled_probes_match_numpy(tmp_path, kernel, ctl, extra, guar
     assert r.returncode == 0, r.stderr
     lanes = "dcc_run_block_lanes" in c_file.read_text()
     assert lanes == ("--no-lanes" not in extra)
-    rows = "dcc_lrows4(t" if lanes else "dcc_vload4(&t"           # the calls, not the helpers
-    assert (rows in c_file.read_text()) == guarded
+    # rows of voxels along x load whole where they are inside (the calls, not the helpers)
+    w = 2 if kernel == "tent" else 4
+    assert (f"dcc_lrows{w}(t" if lanes else f"dcc_vload{w}(&t") in c_file.read_text()
     exe = Compiled(tmp_path / "p", tmp_path)
     exe.run("-o-v", "v.nrrd", "-o-g", "g.nrrd")
     v = exe.output("v.nrrd").reshape(N[::-1])
