@@ -576,8 +576,9 @@ class Lowerer:
     def load_nbhd_array(self, im: ir.Temp, n: LV, sup: int, ctl: str, ncomp: int, d: int,
                         shape: tuple, lb: LowBuilder) -> LV:
         """A large neighbourhood ((2s)^d voxels of ncomp values, more than
-        ARRAY_PROBE_MIN) is one array, filled by a loop in C: layout [x][y][z][c]
-        (x slowest, dcc/probe.h).  Its separable sums are loops too
+        ARRAY_PROBE_MIN) is one array, filled by a loop in C: layout [z][y][x][c]
+        (the image's own order: rows of voxels along x are copied whole,
+        dcc/probe.h).  Its separable sums are loops too
         (sep_sum_array); the scalar elements exist only for other uses (and are
         dead otherwise)."""
         w = 2 * sup
@@ -588,7 +589,7 @@ class Lowerer:
         for c in range(ncomp):
             for lanes in product(range(w), repeat=d):
                 flat = 0
-                for a in range(d):
+                for a in reversed(range(d)):
                     flat = flat * w + lanes[a]
                 elems.append(lb.op(REAL, "aget", (arr,), (("i", flat * ncomp + c),)))
         lv = LV(shape + (w,) * d, tuple(elems))
@@ -596,18 +597,19 @@ class Lowerer:
         return lv
 
     def sep_sum_array(self, args: list[LV], lb: LowBuilder, wide: bool = False) -> LV:
-        """Σ_z w_z Σ_y w_y Σ_x w_x V[x][y][z][c] as d array reductions, each over the
-        slowest axis left (x, then y, then z: contiguous vectors of outputs), summed
-        left to right like the scalar unrolling; partial arrays are hash-consed, so
-        F, ∇F, ∇⊗∇F ... at one position share the reductions over x (and y) of each
-        derivative order."""
+        """Σ_x w_x Σ_y w_y Σ_z w_z V[z][y][x][c] as d array reductions, each over the
+        slowest axis left (z, then y, then x: contiguous vectors of outputs), each
+        sum left to right; partial arrays are hash-consed, so F, ∇F, ∇⊗∇F ... at one
+        position share the reductions over z (and y) of each derivative order.  (The
+        scalar unrolling of smaller probes sums x innermost: the two orders round
+        differently, so an array probe is not the bits of the same probe unrolled.)"""
         cur, nc, w, d = self.nbhd_arr[args[0]]
         count = nc * w ** d
         kind, self.rty = ("warray", WREAL) if wide else ("rarray", REAL)
         try:
             if wide:
                 cur = lb.op((kind, count), "awiden", (cur,))
-            for a in range(d):
+            for a in reversed(range(d)):
                 warr = lb.op((kind, w), "pack", tuple(self.arg(t, lb) for t in args[1 + a].elems))
                 count //= w
                 cur = lb.op((kind, count), "sepdot", (cur, warr), (("nc", nc), ("len", w)))

@@ -1,12 +1,13 @@
 /* dcc/probe.h - loop kernels for large probe neighbourhoods (generated code).
  *
  * A probe of an image with a (2s)^d neighbourhood of nc-valued voxels loads
- * the neighbourhood into an array laid out [x][y][z][c] (x slowest), and
- * evaluates the separable sum  sum_z w_z sum_y w_y sum_x w_x V[x][y][z][c]  as
- * d reductions, each over the slowest axis left (x, then y, then z): every
- * output element is one contiguous-stride sum, so the loops run on whole
- * vectors of elements.  Each element's sum is left to right,
- * w[0]*v[0] + w[1]*v[1] + ..., the order of dcc's unrolled scalar code.
+ * the neighbourhood into an array laid out [z][y][x][c] (z slowest, as in the
+ * image), and evaluates the separable sum  sum_x w_x sum_y w_y sum_z w_z
+ * V[z][y][x][c]  as d reductions, each over the slowest axis left (z, then y,
+ * then x): every output element is one contiguous-stride sum, so the loops run
+ * on whole vectors of elements.  Each element's sum is left to right,
+ * w[0]*v[0] + w[1]*v[1] + ... (dcc's unrolled scalar code of smaller probes sums
+ * the axes the other way round, x innermost).
  * Included at the end of dcc/runtime.h (which defines dcc_real and dcc_image).
  */
 #ifndef DCC_PROBE_H
@@ -32,32 +33,33 @@ static inline int dcc_ctl_index(int ctl, int i, int size)
 }
 
 /* The w^d neighbourhood (w <= 8) whose lowest corner is (c0, c1, c2) (unused
- * axes 0) into out[w^d * nc], laid out [x][y][z][c].  The nc values of a voxel
- * are one memcpy when they fill vectors (tensor images: 1.45x faster renderers
- * than a loop over them; fewer, the loop was faster). */
+ * axes 0) into out[w^d * nc], laid out [z][y][x][c], the image's own order: a
+ * row of w voxels along x is one memcpy where its indices are consecutive (the
+ * transposed layout [x][y][z][c], voxel by voxel, took 18-41% of the time of
+ * the c4hexic renderers), voxel by voxel where border control breaks it. */
 static __attribute__((noinline, unused)) void dcc_load_nbhd(const dcc_image *restrict img, int d, int w, int nc,
                                                            int ctl, int c0, int c1, int c2, dcc_real *restrict out)
 {
   int ix[8], iy[8], iz[8];
   int wy = d > 1 ? w : 1, wz = d > 2 ? w : 1;
+  int whole = 1;
   for (int k = 0; k < w; k++) {
     ix[k] = dcc_ctl_index(ctl, c0 + k, img->size[0]);
     iy[k] = d > 1 ? dcc_ctl_index(ctl, c1 + k, img->size[1]) : 0;
     iz[k] = d > 2 ? dcc_ctl_index(ctl, c2 + k, img->size[2]) : 0;
+    whole &= ix[k] == ix[0] + k;
   }
   size_t sy = (size_t)nc * (size_t)img->size[0], sz = sy * (size_t)img->size[1];
+  size_t rw = (size_t)w * (size_t)nc;
   for (int z = 0; z < wz; z++)
     for (int y = 0; y < wy; y++) {
       const dcc_real *row = img->data + (size_t)iz[z] * sz + (size_t)iy[y] * sy;
-      for (int x = 0; x < w; x++) {
-        dcc_real *o = out + ((size_t)(x * wy + y) * (size_t)wz + (size_t)z) * (size_t)nc;
-        const dcc_real *v = row + (size_t)ix[x] * (size_t)nc;
-        if (nc >= 8)
-          memcpy(o, v, (size_t)nc * sizeof(dcc_real));
-        else
-          for (int c = 0; c < nc; c++)
-            o[c] = v[c];
-      }
+      dcc_real *o = out + (size_t)(z * wy + y) * rw;
+      if (whole)
+        memcpy(o, row + (size_t)ix[0] * (size_t)nc, rw * sizeof(dcc_real));
+      else
+        for (int x = 0; x < w; x++)
+          memcpy(o + (size_t)x * (size_t)nc, row + (size_t)ix[x] * (size_t)nc, (size_t)nc * sizeof(dcc_real));
     }
 }
 
