@@ -65,10 +65,12 @@ MAX_LETS = 3500
 # Gathering whole neighbourhoods into lane vectors (8 of 648 values for a vector
 # image, twice that widened to double) left L1: 0.64-0.9x of one strand at a time
 # on Sec. 5's renderers, and on c4hexic scalar renderers 0.7-1.1x of this.
-# Lane by lane, neighbourhoods of more than MAX_NBHD values (tensor images: 1944)
-# hold DCC_LANES of them at once, more than L1: the FA renderers ran 1.25x slower
-# than one strand at a time, and keep that.
-MAX_NBHD = 648
+# Lane by lane, DCC_LANES neighbourhoods of a tensor image (1944 values) are more
+# than L1 holds; copied in the image's layout (rows along x whole), the FA
+# renderers still ran as fast as one strand at a time (isosurfaces) or 1.35x
+# faster (ridge lines), where the transposed copy had made them 1.25x slower.
+# Larger neighbourhoods (more than MAX_NBHD values) keep one strand at a time.
+MAX_NBHD = 1944
 
 
 class NoLanes(Exception):

@@ -31,11 +31,11 @@ PAPER_RENDERERS = ("fig2", "sec41_critical", "sec41_ridge_surface", "sec41_ridge
                    "sec52_mode", "sec54_sh")
 # the feature renderers of scalar images, the Q-criterion, Hessian mode and
 # Sujudi-Haimes ones (c4hexic neighbourhoods of 216 and 648 values; the last two
-# sum in double: 4 lanes with AVX2); the crease lines' updates of more than 3,500
-# operations and the tensor images' 1944-value neighbourhoods keep one strand at a
-# time (dcc.codegen_c.lanes.MAX_LETS, MAX_NBHD)
+# sum in double: 4 lanes with AVX2) and two of tensor images (FA: 1944 values);
+# the crease lines' updates of more than 3,500 operations keep one strand at a
+# time (dcc.codegen_c.lanes.MAX_LETS)
 FEATURE_RENDERERS = ("critical", "iso", "maxima", "ridge_line", "ridge_surface", "valley_line", "valley_surface",
-                     "q_ridge_line", "mode_ridge_line", "sujudi_haimes")
+                     "q_ridge_line", "mode_ridge_line", "sujudi_haimes", "fa_iso", "fa_ridge_line")
 RES = 48
 
 
