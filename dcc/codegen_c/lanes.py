@@ -73,6 +73,13 @@ MAX_LETS = 3500
 MAX_NBHD = 1944
 
 
+def clamp_index(x: str, size: str) -> str:
+    """dcc_clamp_index of lanes x (i < 0 ? 0 : (i >= size ? size - 1 : i))."""
+    n = f"dcc_splat_i({size})"
+    return (f"dcc_bl_i(__builtin_convertvector({x} < 0, dcc_lm), dcc_splat_i(0), "
+            f"dcc_bl_i(__builtin_convertvector({x} >= {n}, dcc_lm), {n} - 1, {x}))")
+
+
 class NoLanes(Exception):
     """The update uses something the lanes do not cover."""
 
@@ -347,10 +354,8 @@ class LaneEmitter:
                 ctl = {"safe": "clamp"}.get(str(s.attr("ctl")), str(s.attr("ctl")))
                 axis = int(s.attr("axis"))
                 x = self.v(a[1])
-                if ctl == "clamp":         # dcc_clamp_index: i < 0 ? 0 : (i >= size ? size - 1 : i)
-                    size = f"dcc_splat_i(t{a[0].id}->size[{axis}])"
-                    return L(f"dcc_bl_i(__builtin_convertvector({x} < 0, dcc_lm), dcc_splat_i(0), "
-                             f"dcc_bl_i(__builtin_convertvector({x} >= {size}, dcc_lm), {size} - 1, {x}))")
+                if ctl == "clamp":
+                    return L(clamp_index(x, f"t{a[0].id}->size[{axis}]"))
                 return [C.Line(f"for (int l = 0; l < DCC_LANES; l++) "
                                f"{d}[l] = dcc_{ctl}_index({x}[l], t{a[0].id}->size[{axis}]);")]
             case "img_load":
@@ -401,8 +406,8 @@ class LaneEmitter:
 
     def vload_row(self, s: ir.Let, d: str, n: int) -> list[C.CStmt]:
         """A row of n voxels along x per lane: row loads (or gathers); with border
-        control, those where every lane's row is inside the image, else each lane
-        value by value through the index control."""
+        control, those where every lane's row is inside the image, else a gather
+        per voxel at its controlled index."""
         img, ix, iy, iz = s.args
         im = f"t{img.id}"
         off = self.offset(im, self.v(ix), self.v(iy), self.v(iz))
@@ -413,18 +418,23 @@ class LaneEmitter:
         ctl = s.attr("ctl")
         if ctl is None:
             return [whole]
-        fn = f"dcc_{ {'safe': 'clamp'}.get(str(ctl), str(ctl))}_index"
-        x = self.v(ix)
-        inside = f"__builtin_convertvector(({x} >= 0) & ({x} <= dcc_splat_i({im}->size[0] - {n})), dcc_lm)"
-
-        def lane(t: ir.Temp) -> str:
-            return f"t{t.id}[l]" if t in self.varying else f"t{t.id}"
-        each = C.ForStmt("int l = 0; l < DCC_LANES; l++", C.Block((C.IfStmt("em[l]", C.Block((
-            C.Line(f"size_t r = ((size_t){lane(iz)} * {im}->size[1] + (size_t){lane(iy)}) * {im}->size[0];"),
-            C.Line(f"for (int k = 0; k < {n}; k++) {d}[k][l] = {im}->data[r + (size_t){fn}({lane(ix)} + k, "
-                   f"{im}->size[0])];"))), None),)))
-        return [C.IfStmt(f"!dcc_any(em & ~{inside})", C.Block((whole,)),
-                         C.Block((C.Line(f"for (int k = 0; k < {n}; k++) {d}[k] = dcc_splat_r(0);"), each)))]
+        # where a lane's row crosses the border, each voxel is a gather at its
+        # controlled index (vector code: a loop over the lanes writing voxels one by
+        # one into the rows took gcc 2x as long on Appendix A's update)
+        c = {"safe": "clamp"}.get(str(ctl), str(ctl))
+        x, size = self.v(ix), f"{im}->size[0]"
+        each: list[C.CStmt] = []
+        for k in range(n):
+            xk = f"({x} + {k})"
+            if c == "clamp":
+                ik = clamp_index(xk, size)
+            else:
+                ik = f"ix{k}"
+                each += [C.Line(f"dcc_li {ik};"),
+                         C.Line(f"for (int l = 0; l < DCC_LANES; l++) {ik}[l] = dcc_{c}_index({xk}[l], {size});")]
+            each.append(C.Line(f"{d}[{k}] = dcc_lgather({im}->data, {self.offset(im, ik, self.v(iy), self.v(iz))}, em);"))
+        inside = f"__builtin_convertvector(({x} >= 0) & ({x} <= dcc_splat_i({size} - {n})), dcc_lm)"
+        return [C.IfStmt(f"!dcc_any(em & ~{inside})", C.Block((whole,)), C.Block(tuple(each)))]
 
     def sepdot(self, s: ir.Let, d: str, m: int) -> list[C.CStmt]:
         src, w = s.args
