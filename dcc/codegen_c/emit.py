@@ -161,6 +161,11 @@ def real_lit(v: float, cty: str = "dcc_real") -> str:
     return f"(({cty}){text})"
 
 
+def index_control(ctl: object) -> str:
+    """The dcc_<ctl>_index function of a LowIR `ctl` attribute (safe: clamped)."""
+    return {"safe": "clamp"}.get(str(ctl), str(ctl))
+
+
 def c_string(s: str) -> str:
     out = []
     for ch in s:
@@ -528,8 +533,7 @@ class FuncEmitter:
             case "img_size":
                 return f"{a[0]}->size[{int(s.attr('axis'))}]"
             case "ictl":
-                ctl = {"safe": "clamp"}.get(str(s.attr("ctl")), str(s.attr("ctl")))
-                return f"dcc_{ctl}_index({a[1]}, {a[0]}->size[{int(s.attr('axis'))}])"
+                return f"dcc_{index_control(s.attr('ctl'))}_index({a[1]}, {a[0]}->size[{int(s.attr('axis'))}])"
             case "img_load":
                 img, ix, iy, iz = a
                 nc = s.args[0].ty.shape
@@ -589,7 +593,7 @@ class FuncEmitter:
                 if ctl is None:
                     return whole
                 # border control: whole where the row is inside the image, else value by value
-                fn = f"dcc_{ {'safe': 'clamp'}.get(str(ctl), str(ctl))}_index"
+                fn = f"dcc_{index_control(ctl)}_index"
                 each = ", ".join(f"{img}->data[{row} + (size_t){fn}({ix} + {k}, {img}->size[0])]" for k in range(n))
                 return f"({ix} >= 0 && {ix} <= {img}->size[0] - {n} ? {whole} : (dcc_vec{vec_width(n)}){{{each}}})"
         raise InternalError(f"c: no C form for LowIR op '{op}'")

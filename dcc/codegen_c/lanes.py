@@ -43,6 +43,7 @@ from dcc.codegen_c.emit import (
     _cname,
     c_string,
     ctype,
+    index_control,
     slot_field,
     wide_state,
 )
@@ -351,7 +352,7 @@ class LaneEmitter:
                     raise NoLanes("ifloor of a wide value")
                 return L(f"dcc_lifloor({self.v(a[0])})")
             case "ictl":
-                ctl = {"safe": "clamp"}.get(str(s.attr("ctl")), str(s.attr("ctl")))
+                ctl = index_control(s.attr("ctl"))
                 axis = int(s.attr("axis"))
                 x = self.v(a[1])
                 if ctl == "clamp":
@@ -421,7 +422,7 @@ class LaneEmitter:
         # where a lane's row crosses the border, each voxel is a gather at its
         # controlled index (vector code: a loop over the lanes writing voxels one by
         # one into the rows took gcc 2x as long on Appendix A's update)
-        c = {"safe": "clamp"}.get(str(ctl), str(ctl))
+        c = index_control(ctl)
         x, size = self.v(ix), f"{im}->size[0]"
         each: list[C.CStmt] = []
         for k in range(n):
