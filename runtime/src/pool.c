@@ -119,7 +119,7 @@ int dcc_pool_nworkers(const dcc_pool *p)
 
 uint32_t dcc_pool_block_size(const dcc_pool *p, uint32_t n)
 {
-  uint32_t target = n / (8u * (uint32_t)p->nworkers), b = 64;
+  uint32_t target = n / (32u * (uint32_t)p->nworkers), b = 64;
   while (b < 4096 && 2 * b <= target)
     b *= 2;
   return b;

@@ -99,7 +99,7 @@ static void check_block_size(dcc_pool *p)
   CHECK(dcc_pool_block_size(p, 0) == 64, "block size for n=0");
   CHECK(dcc_pool_block_size(p, 100) == 64, "block size for n=100");
   CHECK(dcc_pool_block_size(p, 4000000000u) == 4096, "block size cap");
-  uint32_t n = 100000, b = dcc_pool_block_size(p, n), target = n / (8u * (uint32_t)nw);
+  uint32_t n = 100000, b = dcc_pool_block_size(p, n), target = n / (32u * (uint32_t)nw);
   CHECK(b >= 64 && b <= 4096 && (b & (b - 1)) == 0, "block size %u is a power of two", b);
   CHECK(b <= target && (b == 4096 || 2 * b > target), "block size %u for target %u", b, target);
 }

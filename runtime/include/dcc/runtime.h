@@ -129,7 +129,9 @@ typedef void (*dcc_block_fn)(void *ctx, uint32_t begin, uint32_t end, int worker
  * all workers (the calling thread is worker 0 and participates); returns
  * when every block is done.  Not reentrant: one dcc_pool_for at a time. */
 void dcc_pool_for(dcc_pool *p, uint32_t n, uint32_t block, dcc_block_fn fn, void *ctx);
-/* The automatic block size: 64, doubled while it stays within n/(8*nworkers), at most 4096. */
+/* The automatic block size: 64, doubled while it stays within n/(32*nworkers), at most
+ * 4096 (with n/8, a 256x256 renderer had 8 blocks per worker, and the last block of
+ * one worker left the other idle: Sec. 5.4's Q renderer ran 2-4% slower with 2 threads). */
 uint32_t dcc_pool_block_size(const dcc_pool *p, uint32_t n);
 void dcc_pool_free(dcc_pool *p);
 
