@@ -84,9 +84,14 @@ def test_border_controlled_probes_match_numpy(tmp_path, kernel, ctl, extra, guar
     assert r.returncode == 0, r.stderr
     lanes = "dcc_run_block_lanes" in c_file.read_text()
     assert lanes == ("--no-lanes" not in extra)
-    # rows of voxels along x load whole where they are inside (the calls, not the helpers)
+    # rows of voxels along x load whole where they are inside (the calls, not the
+    # helpers); in the one-strand update (every build has it) a row under border
+    # control tests its x range first, and only the covered probes' rows do not
+    c_text = c_file.read_text()
     w = 2 if kernel == "tent" else 4
-    assert (f"dcc_lrows{w}(t" if lanes else f"dcc_vload{w}(&t") in c_file.read_text()
+    assert (f"dcc_lrows{w}(t" if lanes else f"dcc_vload{w}(&t") in c_text
+    plain = c_text.count(f"dcc_vload{w}(&t") - c_text.count(f"->size[0] - {w} ? dcc_vload{w}(&t")
+    assert (plain > 0) == guarded, plain
     exe = Compiled(tmp_path / "p", tmp_path)
     exe.run("-o-v", "v.nrrd", "-o-g", "g.nrrd")
     v = exe.output("v.nrrd").reshape(N[::-1])
