@@ -544,19 +544,20 @@ class Lowerer:
         d, sup, ctl = ity.dim, int(s.attr("s")), str(s.attr("ctl"))
         shape = ity.shape
         ncomp = math.prod(shape)
-        idx = []
+        w = 2 * sup
+        if ncomp * w ** d > ARRAY_PROBE_MIN:
+            return self.load_nbhd_array(im, n, sup, ctl, ncomp, d, shape, lb)
+        idx, x0 = [], None              # the indices of each axis; x's first before control
         for a in range(d):
             row = []
             for o in range(1 - sup, sup + 1):
                 i = lb.iadd(n.elems[a], lb.int(o))
+                x0 = i if x0 is None else x0
                 if ctl != "none":
                     i = lb.op(INT, "ictl", (im, i), (("ctl", ctl), ("axis", a)))
                 row.append(i)
             idx.append(row)
         zero = lb.int(0)
-        w = 2 * sup
-        if ncomp * w ** d > ARRAY_PROBE_MIN:
-            return self.load_nbhd_array(im, n, sup, ctl, ncomp, d, shape, lb)
         elems = []
         for c in range(ncomp):
             for lanes in product(range(2 * sup), repeat=d):
@@ -569,7 +570,6 @@ class Lowerer:
             # of bspln5/c4hexic measured over 2x slower as vectors, so they stay scalar).
             # With border control a row starts at the x index before control and
             # loads whole where it is inside the image, value by value where not
-            x0 = lb.iadd(n.elems[0], lb.int(1 - sup))
             self.nbhd[lv] = (im, idx, sup, d, x0, (("ctl", ctl),) if ctl != "none" else ())
         return lv
 
